@@ -43,16 +43,24 @@ pub struct Distributed {
     coupling_mass: f64,
 }
 
-/// A delay of `len` grid steps stored at `offset`; `pos` is the slot read
-/// and then written this step (kept, not computed: a modulo per access costs).
+/// A delay of whole grid steps, stored at `offset`, read and written at
+/// the position of its clock.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Ring {
     offset: usize,
+    clock: usize,
+}
+
+/// The slot that every ring of length `len` reads and then writes this
+/// step. Rings of equal length share one (a line has two or three lengths),
+/// and it is kept, not computed: a modulo per access costs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Clock {
     len: usize,
     pos: usize,
 }
 
-impl Ring {
+impl Clock {
     fn advance(&mut self) {
         self.pos += 1;
         if self.pos == self.len {
@@ -61,163 +69,221 @@ impl Ring {
     }
 }
 
-/// The internal grid, fixed at the first step.
+/// The internal grid, fixed at the first step. Per-resistor quantities
+/// are stored as arrays (and per-term states term-major), so that each
+/// grid step is a few loops over the resistors that the compiler vectorizes.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Grid {
     delta: f64,
+    clocks: Vec<Clock>,
     out: [Ring; 2],
     /// Interior element e: rightward (written by junction e), leftward.
     right: Vec<Ring>,
     left: Vec<Ring>,
     waves: Vec<f64>,
+    /// Per resistor, this grid step: arriving waves from the left and the
+    /// right, the node pressure, the change of flow, the departing waves.
     c_left: Vec<f64>,
     c_right: Vec<f64>,
-    unsteady: Option<Unsteady>,
-    thermal: Option<Thermal>,
+    node: Vec<f64>,
+    flow_change: Vec<f64>,
+    to_left: Vec<f64>,
+    to_right: Vec<f64>,
+    unsteady: Unsteady,
+    thermal: Thermal,
 }
 
 /// Heat transfer at every resistor node: compliances C_k behind thermal
 /// resistances, each relaxing to the node pressure at rate β_k. Over a grid
 /// step, with the node's new pressure p held, p_k ← p + (p_k − p)·E_k, so
-/// the branch flow is Y·p − J with Y = ΣC_k·(1 − E_k)/δ.
+/// the branch flow is Y·p − J with Y = ΣW_k, J = ΣW_k·p_k, W_k = C_k·(1 − E_k)/δ.
+/// Without heat transfer it has no terms, and Y = J = 0.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Thermal {
     capacity: Vec<f64>,
     decay: Vec<f64>,
+    weight: Vec<f64>,
     conductance: f64,
-    /// Branch pressures, node-major.
+    /// Branch pressures, term-major.
     p: Vec<f64>,
-    delta: f64,
+    /// J of every node, for the coming grid step.
+    source: Vec<f64>,
 }
 
 impl Thermal {
+    fn none(n: usize) -> Self {
+        Thermal { capacity: vec![], decay: vec![], weight: vec![], conductance: 0.0, p: vec![], source: vec![0.0; n] }
+    }
+
     fn new(params: &TubeParams, p0: f64, n: usize, delta: f64) -> Self {
         let fit = Fit::air_heat_transfer();
         let rho = p0 / (air::R * params.temperature);
         let kappa = params.mu / rho / crate::womersley::PRANDTL;
         let radius2 = (params.diameter / 2.0).powi(2);
         let segment = params.compliance() / n as f64;
-        let (mut capacity, mut decay) = (Vec::new(), Vec::new());
+        let mut t = Thermal::none(n);
         for &(b_hat, w) in &fit.terms {
-            capacity.push(w * segment);
-            decay.push((-b_hat * kappa / radius2 * delta).exp());
+            let capacity = w * segment;
+            let decay = (-b_hat * kappa / radius2 * delta).exp();
+            t.capacity.push(capacity);
+            t.decay.push(decay);
+            t.weight.push(capacity * (1.0 - decay) / delta);
         }
-        let conductance = capacity.iter().zip(&decay).map(|(c, e)| c * (1.0 - e) / delta).sum();
-        Thermal { p: vec![p0; n * capacity.len()], capacity, decay, conductance, delta }
+        t.conductance = t.weight.iter().sum();
+        t.p = vec![p0; n * t.capacity.len()];
+        t.source = vec![t.conductance * p0; n];
+        t
     }
 
-    /// J of node j: ΣC_k·(1 − E_k)·p_k/δ.
-    fn source(&self, j: usize) -> f64 {
-        let terms = self.capacity.len();
-        let p = &self.p[j * terms..(j + 1) * terms];
-        (0..terms).map(|k| self.capacity[k] * (1.0 - self.decay[k]) * p[k]).sum::<f64>() / self.delta
-    }
-
-    fn update(&mut self, j: usize, node: f64) {
-        let terms = self.capacity.len();
-        for k in 0..terms {
-            let p = &mut self.p[j * terms + k];
-            *p = node + (*p - node) * self.decay[k];
+    /// Relaxes every branch to its node's new pressure, and sums the next J.
+    fn update(&mut self, node: &[f64]) {
+        let n = node.len();
+        if self.decay.is_empty() {
+            return;
+        }
+        let source = &mut self.source[..n];
+        source.fill(0.0);
+        for (k, p) in self.p.chunks_exact_mut(n).enumerate() {
+            relax_branches(p, source, node, self.decay[k], self.weight[k]);
         }
     }
 
     /// Mass the branches hold above p0.
     fn mass(&self, p0: f64) -> f64 {
-        let terms = self.capacity.len();
-        self.p.chunks(terms).map(|node| node.iter().zip(&self.capacity).map(|(p, c)| c * (p - p0)).sum::<f64>()).sum()
+        let n = self.source.len();
+        self.p.chunks_exact(n).zip(&self.capacity).map(|(p, c)| c * p.iter().map(|p| p - p0).sum::<f64>()).sum()
     }
 }
 
 /// Frequency-dependent friction at every resistor: per fitted term i a
-/// pressure-gradient state z_i with ż_i = −a_i·z_i + g_i·dV/dt, integrated
-/// exactly for V linear over a grid step: z_i ← E_i·z_i + G_i·ΔV.
+/// pressure drop Z_i with Ż_i = −a_i·Z_i + ℓ·g_i·dV/dt, integrated exactly
+/// for V linear over a grid step: Z_i ← E_i·Z_i + K_i·Δq, with the mass
+/// flow q and K_i = ℓ·G_i/(ρ0·A). The drop ΣZ_i is thus H + R_u·q, with
+/// the history H = ΣE_i·Z_i − R_u·q_prev and R_u = ΣK_i. With steady
+/// friction it has no terms, and H = R_u = 0.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Unsteady {
     decay: Vec<f64>,
     gain: Vec<f64>,
-    /// Segment length ℓ, and 1/(ρ0·A) to turn a mass flow into a velocity.
-    segment: f64,
-    velocity_per_flow: f64,
-    /// ℓ·ΣG_i/(ρ0·A): the part that acts like a resistance within a step.
     resistance: f64,
-    /// States, resistor-major, and each resistor's last mean velocity.
+    /// States, term-major.
     z: Vec<f64>,
-    velocity: Vec<f64>,
+    /// ΣE_i·Z_i and the flow q of every resistor, for the coming grid step.
+    decayed: Vec<f64>,
+    flow: Vec<f64>,
 }
 
 impl Unsteady {
+    fn none(n: usize) -> Self {
+        Unsteady { decay: vec![], gain: vec![], resistance: 0.0, z: vec![], decayed: vec![0.0; n], flow: vec![0.0; n] }
+    }
+
     fn new(params: &TubeParams, p0: f64, n: usize, delta: f64) -> Self {
         let fit = Fit::friction();
         let rho = p0 / (air::R * params.temperature);
         let radius2 = (params.diameter / 2.0).powi(2);
         let nu = params.mu / rho;
-        let (mut decay, mut gain) = (Vec::new(), Vec::new());
+        let drop_per_velocity_change = params.length / n as f64 / (rho * params.area());
+        let mut u = Unsteady::none(n);
         for &(a_hat, m_hat) in &fit.terms {
             let a = a_hat * nu / radius2;
             let g = m_hat * params.mu / radius2;
             let e = (-a * delta).exp();
-            decay.push(e);
-            gain.push(g * (1.0 - e) / (a * delta));
+            u.decay.push(e);
+            u.gain.push(g * (1.0 - e) / (a * delta) * drop_per_velocity_change);
         }
-        let segment = params.length / n as f64;
-        let velocity_per_flow = 1.0 / (rho * params.area());
-        let resistance = segment * gain.iter().sum::<f64>() * velocity_per_flow;
-        Unsteady { z: vec![0.0; n * decay.len()], velocity: vec![0.0; n], decay, gain, segment, velocity_per_flow, resistance }
+        u.resistance = u.gain.iter().sum();
+        u.z = vec![0.0; n * u.decay.len()];
+        u
     }
 
-    /// Resistor j's drop from its states, as if no flow passed this step:
-    /// ℓ·Σa_i with a_i = E_i·z_i − G_i·V_prev. The a_i are left in the
-    /// states, so that [`Unsteady::update`] only adds G_i·V.
-    fn history_drop(&mut self, j: usize) -> f64 {
-        let terms = self.decay.len();
-        let v = self.velocity[j];
-        let z = &mut self.z[j * terms..(j + 1) * terms];
-        let mut sum = 0.0;
-        for ((z, e), g) in z.iter_mut().zip(&self.decay).zip(&self.gain) {
-            *z = e * *z - g * v;
-            sum += *z;
+    /// Advances every resistor's states by its change of flow, and sums
+    /// the next ΣE_i·Z_i.
+    fn update(&mut self, flow_change: &[f64]) {
+        let n = flow_change.len();
+        if self.decay.is_empty() {
+            return;
         }
-        self.segment * sum
+        let decayed = &mut self.decayed[..n];
+        decayed.fill(0.0);
+        for (i, z) in self.z.chunks_exact_mut(n).enumerate() {
+            advance_term(z, decayed, flow_change, self.decay[i], self.gain[i]);
+        }
     }
+}
 
-    /// Completes resistor j's states with this step's flow q: z_i = a_i + G_i·V.
-    fn update(&mut self, j: usize, q: f64) {
-        let terms = self.decay.len();
-        let v = q * self.velocity_per_flow;
-        for (z, g) in self.z[j * terms..(j + 1) * terms].iter_mut().zip(&self.gain) {
-            *z += g * v;
-        }
-        self.velocity[j] = v;
+// The per-term kernels take their arrays as separate slices, which tells
+// the compiler they do not overlap, so that it vectorizes them.
+
+/// One friction term of every resistor: z ← e·z + k·Δq, and Σ += e·z.
+fn advance_term(z: &mut [f64], decayed: &mut [f64], flow_change: &[f64], e: f64, k: f64) {
+    for ((z, decayed), &dq) in z.iter_mut().zip(decayed).zip(flow_change) {
+        *z = e * *z + k * dq;
+        *decayed += e * *z;
+    }
+}
+
+/// One heat-transfer branch of every node: p ← node + (p − node)·e, and J += w·p.
+fn relax_branches(p: &mut [f64], source: &mut [f64], node: &[f64], e: f64, w: f64) {
+    for ((p, source), &node) in p.iter_mut().zip(source).zip(node) {
+        *p = node + (*p - node) * e;
+        *source += w * *p;
     }
 }
 
 impl Grid {
     fn read(&self, ring: &Ring) -> f64 {
-        self.waves[ring.offset + ring.pos]
+        self.waves[ring.offset + self.clocks[ring.clock].pos]
     }
 
-    fn advance(&mut self) {
-        for r in self.out.iter_mut().chain(self.right.iter_mut()).chain(self.left.iter_mut()) {
-            r.advance();
+    fn write(waves: &mut [f64], clocks: &[Clock], ring: &Ring, value: f64) {
+        waves[ring.offset + clocks[ring.clock].pos] = value;
+    }
+
+    /// One grid step of the resistors, with the waves entering the ends.
+    /// Every ring gives the value stored `len` steps ago: all reads come
+    /// before the writes.
+    fn step(&mut self, entering: [f64; 2], zc: f64, resistance_times_p: f64) {
+        let n = self.c_left.len();
+        self.c_left[0] = entering[0];
+        self.c_right[n - 1] = entering[1];
+        for e in 0..n - 1 {
+            self.c_left[e + 1] = self.read(&self.right[e]);
+            self.c_right[e] = self.read(&self.left[e]);
         }
+        // Node j at resistor j's left side, with its heat-transfer branches
+        // (Y, J), then the resistor R_j + R_u with history H. Multiplied
+        // through by S = (Zc + R_j + R_u)·p, one division solves it; the
+        // flow then follows from the left segment, q_left = (c_l − node)/Zc.
+        let (y, r_u, inv_zc) = (self.thermal.conductance, self.unsteady.resistance, 1.0 / zc);
+        let (c_left, c_right) = (&self.c_left[..n], &self.c_right[..n]);
+        let (source, decayed, flow) = (&self.thermal.source[..n], &self.unsteady.decayed[..n], &mut self.unsteady.flow[..n]);
+        let (node, flow_change) = (&mut self.node[..n], &mut self.flow_change[..n]);
+        let (to_left, to_right) = (&mut self.to_left[..n], &mut self.to_right[..n]);
+        for j in 0..n {
+            let (cl, cr) = (c_left[j], c_right[j]);
+            let p = (0.5 * (cl + cr)).max(P_FLOOR);
+            let history = decayed[j] - r_u * flow[j];
+            let s = (zc + r_u) * p + resistance_times_p;
+            let pressure = (cl * s + zc * (source[j] * s + (cr + history) * p)) / (s * (1.0 + zc * y) + zc * p);
+            let q = (cl - pressure) * inv_zc + source[j] - y * pressure;
+            node[j] = pressure;
+            flow_change[j] = q - flow[j];
+            flow[j] = q;
+            to_left[j] = 2.0 * pressure - cl;
+            to_right[j] = cr + 2.0 * zc * q;
+        }
+        self.unsteady.update(&self.flow_change);
+        self.thermal.update(&self.node);
+        let (waves, clocks) = (&mut self.waves, &self.clocks);
+        Grid::write(waves, clocks, &self.out[0], self.to_left[0]);
+        Grid::write(waves, clocks, &self.out[1], self.to_right[n - 1]);
+        for e in 0..n - 1 {
+            Grid::write(waves, clocks, &self.left[e], self.to_left[e + 1]);
+            Grid::write(waves, clocks, &self.right[e], self.to_right[e]);
+        }
+        self.clocks.iter_mut().for_each(Clock::advance);
     }
-
-    fn write(&mut self, ring: usize, side: Side, value: f64) {
-        let r = match side {
-            Side::Out => &self.out[ring],
-            Side::Right => &self.right[ring],
-            Side::Left => &self.left[ring],
-        };
-        let slot = r.offset + r.pos;
-        self.waves[slot] = value;
-    }
-}
-
-#[derive(Clone, Copy)]
-enum Side {
-    Out,
-    Right,
-    Left,
 }
 
 impl Distributed {
@@ -286,32 +352,44 @@ impl Distributed {
         let interior_steps = if n > 1 { ((interior / delta).floor() as usize).max(n - 1) } else { 0 };
         let lag = (total - delta * (d_end_steps + interior_steps) as f64).max(0.0);
 
-        let mut waves = Vec::new();
-        let ring = |len: usize, waves: &mut Vec<f64>| {
-            let r = Ring { offset: waves.len(), len, pos: 0 };
+        let (mut waves, mut clocks) = (Vec::new(), Vec::<Clock>::new());
+        let mut ring = |len: usize| {
+            let clock = clocks.iter().position(|c| c.len == len).unwrap_or_else(|| {
+                clocks.push(Clock { len, pos: 0 });
+                clocks.len() - 1
+            });
+            let r = Ring { offset: waves.len(), clock };
             waves.resize(waves.len() + len, self.p0);
             r
         };
-        let out = [ring(d_end_steps, &mut waves), ring(d_end_steps, &mut waves)];
+        let out = [ring(d_end_steps), ring(d_end_steps)];
         let (mut right, mut left) = (Vec::new(), Vec::new());
         for e in 0..n.saturating_sub(1) {
             // Spread the interior steps as evenly as whole steps allow.
             let len = (interior_steps * (e + 1)) / (n - 1) - (interior_steps * e) / (n - 1);
-            right.push(ring(len, &mut waves));
-            left.push(ring(len, &mut waves));
+            right.push(ring(len));
+            left.push(ring(len));
         }
         self.ends = EndHistories::new(t, h, self.p0, lag, lag + comp);
         self.grid = Some(Grid {
             delta,
+            clocks,
             out,
             right,
             left,
             waves,
             c_left: vec![0.0; n],
             c_right: vec![0.0; n],
-            unsteady: (self.params.friction == Friction::FrequencyDependent)
-                .then(|| Unsteady::new(&self.params, self.p0, n, delta)),
-            thermal: self.params.heat_transfer.then(|| Thermal::new(&self.params, self.p0, n, delta)),
+            node: vec![0.0; n],
+            flow_change: vec![0.0; n],
+            to_left: vec![0.0; n],
+            to_right: vec![0.0; n],
+            unsteady: if self.params.friction == Friction::FrequencyDependent {
+                Unsteady::new(&self.params, self.p0, n, delta)
+            } else {
+                Unsteady::none(n)
+            },
+            thermal: if self.params.heat_transfer { Thermal::new(&self.params, self.p0, n, delta) } else { Thermal::none(n) },
         });
         warning
     }
@@ -328,47 +406,11 @@ impl Distributed {
         let weight = delta / (2.0 * zc);
         for i in 1..=n_sub {
             let s = t + i as f64 * delta;
-            // Reads first: every ring gives the value stored `len` steps ago.
-            for j in 0..n {
-                grid.c_left[j] = if j == 0 { self.ends.entering(0, s) } else { grid.read(&grid.right[j - 1]) };
-                grid.c_right[j] =
-                    if j == n - 1 { self.ends.entering(1, s) } else { grid.read(&grid.left[j]) };
-            }
-            let arrival_a = grid.read(&grid.out[0]);
-            let arrival_b = grid.read(&grid.out[1]);
-            for j in 0..n {
-                let (cl, cr) = (grid.c_left[j], grid.c_right[j]);
-                let p = (0.5 * (cl + cr)).max(P_FLOOR);
-                // The node at the resistor's left side, with its heat-transfer
-                // branches (Y, J), then the resistor with its unsteady part (R_u, H).
-                let (y, j_source) = grid.thermal.as_ref().map_or((0.0, 0.0), |t| (t.conductance, t.source(j)));
-                let (r_u, history) = grid.unsteady.as_mut().map_or((0.0, 0.0), |u| (u.resistance, u.history_drop(j)));
-                let r_series = zc + self.resistance_times_p / p + r_u;
-                let node = (cl + zc * j_source + zc * (cr + history) / r_series) / (1.0 + zc * y + zc / r_series);
-                let q_right = (node - cr - history) / r_series;
-                let q_left = y * node - j_source + q_right;
-                if let Some(u) = &mut grid.unsteady {
-                    u.update(j, q_right);
-                }
-                if let Some(t) = &mut grid.thermal {
-                    t.update(j, node);
-                }
-                let (to_left, to_right) = (cl - 2.0 * zc * q_left, cr + 2.0 * zc * q_right);
-                if j == 0 {
-                    grid.write(0, Side::Out, to_left);
-                } else {
-                    grid.write(j - 1, Side::Left, to_left);
-                }
-                if j == n - 1 {
-                    grid.write(1, Side::Out, to_right);
-                } else {
-                    grid.write(j, Side::Right, to_right);
-                }
-            }
-            let absorbed = weight * ((grid.c_left[0] - arrival_a) + (grid.c_right[n - 1] - arrival_b));
+            let arrivals = [grid.read(&grid.out[0]), grid.read(&grid.out[1])];
+            grid.step([self.ends.entering(0, s), self.ends.entering(1, s)], zc, self.resistance_times_p);
+            let absorbed = weight * ((grid.c_left[0] - arrivals[0]) + (grid.c_right[n - 1] - arrivals[1]));
             self.coupling_mass -= absorbed;
-            grid.advance();
-            self.arrivals = [arrival_a, arrival_b];
+            self.arrivals = arrivals;
         }
         warning
     }
@@ -379,7 +421,7 @@ impl Distributed {
             None => 0.0,
             Some(g) => {
                 let waves = g.waves.iter().map(|w| w - self.p0).sum::<f64>() * g.delta / (2.0 * self.zc);
-                waves + g.thermal.as_ref().map_or(0.0, |t| t.mass(self.p0))
+                waves + g.thermal.mass(self.p0)
             }
         }
     }

@@ -136,7 +136,11 @@ impl Valve {
 
     /// Signed flows (P→A, A→R) [kg/s] with port A at pressure `p`.
     pub fn path_flows(&self, x_s: f64, p: f64) -> (f64, f64) {
-        let (a_in, a_ex) = self.params.openings(x_s);
+        self.flows_through(self.params.openings(x_s), p)
+    }
+
+    /// Signed flows through the given (supply, exhaust) openings [m²].
+    fn flows_through(&self, (a_in, a_ex): (f64, f64), p: f64) -> (f64, f64) {
         let cd = self.params.cd;
         (
             self.flow.mass_flow(cd * a_in, self.params.p_supply, p, self.sqrt_rt),
@@ -156,8 +160,11 @@ impl Valve {
         if zc <= 0.0 {
             return PortFlow { p: c, mdot: 0.0, mdot_supply: 0.0, mdot_exhaust: 0.0 };
         }
+        // The spool stands still during the solve: its openings (two acos)
+        // are computed once, not at every residual.
+        let openings = self.params.openings(x_s);
         solve_port(c, zc, self.params.p_exhaust.min(self.params.p_supply), self.params.p_supply.max(self.params.p_exhaust), |p| {
-            self.path_flows(x_s, p)
+            self.flows_through(openings, p)
         })
     }
 }
