@@ -91,6 +91,7 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
     let bar = indicatif::ProgressBar::hidden();
     let mut shown = false;
     let mut row = Vec::with_capacity(columns.len());
+    let mut number = ryu::Buffer::new();
     let mut kept: Vec<Vec<f64>> = Vec::new();
     let mut k: u64 = 0;
     let mut write_failed = None;
@@ -112,9 +113,12 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
         }
         if due {
             sys.sample(&mut row)?;
-            let mut record = vec![format!("{t}")];
-            record.extend(row.iter().map(|v| format!("{v}")));
-            if let Err(e) = csv.write_record(&record) {
+            // Shortest round-trip text, written field by field: no allocation per row.
+            let written = std::iter::once(t)
+                .chain(row.iter().copied())
+                .try_for_each(|v| csv.write_field(number.format(v)))
+                .and_then(|()| csv.write_record(None::<&[u8]>));
+            if let Err(e) = written {
                 write_failed.get_or_insert(e.to_string());
             }
             if options.plot.is_some() {

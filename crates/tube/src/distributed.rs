@@ -136,6 +136,7 @@ impl Thermal {
     }
 
     /// Relaxes every branch to its node's new pressure, and sums the next J.
+    #[inline(always)]
     fn update(&mut self, node: &[f64]) {
         let n = node.len();
         if self.decay.is_empty() {
@@ -199,6 +200,7 @@ impl Unsteady {
 
     /// Advances every resistor's states by its change of flow, and sums
     /// the next ΣE_i·Z_i.
+    #[inline(always)]
     fn update(&mut self, flow_change: &[f64]) {
         let n = flow_change.len();
         if self.decay.is_empty() {
@@ -216,6 +218,7 @@ impl Unsteady {
 // the compiler they do not overlap, so that it vectorizes them.
 
 /// One friction term of every resistor: z ← e·z + k·Δq, and Σ += e·z.
+#[inline(always)]
 fn advance_term(z: &mut [f64], decayed: &mut [f64], flow_change: &[f64], e: f64, k: f64) {
     for ((z, decayed), &dq) in z.iter_mut().zip(decayed).zip(flow_change) {
         *z = e * *z + k * dq;
@@ -224,6 +227,7 @@ fn advance_term(z: &mut [f64], decayed: &mut [f64], flow_change: &[f64], e: f64,
 }
 
 /// One heat-transfer branch of every node: p ← node + (p − node)·e, and J += w·p.
+#[inline(always)]
 fn relax_branches(p: &mut [f64], source: &mut [f64], node: &[f64], e: f64, w: f64) {
     for ((p, source), &node) in p.iter_mut().zip(source).zip(node) {
         *p = node + (*p - node) * e;
@@ -241,9 +245,28 @@ impl Grid {
     }
 
     /// One grid step of the resistors, with the waves entering the ends.
+    /// On x86-64 with AVX the same code is compiled for 4-wide vectors.
+    /// Without FMA every operation rounds as in the baseline build, so the
+    /// results are bitwise the same (tested).
+    fn step(&mut self, entering: [f64; 2], zc: f64, resistance_times_p: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has just been found to support AVX.
+            return unsafe { self.step_avx(entering, zc, resistance_times_p) };
+        }
+        self.step_portable(entering, zc, resistance_times_p)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn step_avx(&mut self, entering: [f64; 2], zc: f64, resistance_times_p: f64) {
+        self.step_portable(entering, zc, resistance_times_p)
+    }
+
     /// Every ring gives the value stored `len` steps ago: all reads come
     /// before the writes.
-    fn step(&mut self, entering: [f64; 2], zc: f64, resistance_times_p: f64) {
+    #[inline(always)]
+    fn step_portable(&mut self, entering: [f64; 2], zc: f64, resistance_times_p: f64) {
         let n = self.c_left.len();
         self.c_left[0] = entering[0];
         self.c_right[n - 1] = entering[1];
@@ -424,5 +447,40 @@ impl Distributed {
                 waves + g.thermal.mass(self.p0)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX build of the grid step rounds exactly as the portable one,
+    /// with friction and heat transfer on (a contracted FMA would break this).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_grid_step_is_bitwise_the_portable_one() {
+        if !std::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let params = TubeParams { heat_transfer: true, ..TubeParams::DEFAULT };
+        let mut line = Distributed::new(&params, 400_000.0);
+        line.step(0.0, 2e-4, End { p: 400_000.0, mdot: 0.0 }, End { p: 400_000.0, mdot: 0.0 });
+        let mut portable = line.grid.clone().unwrap();
+        let mut avx = portable.clone();
+        let resistance_times_p = line.resistance_times_p;
+        for k in 0..2000 {
+            let entering = [400_000.0 + 150_000.0 * (k as f64 * 0.05).sin(), 380_000.0 + 1e4 * (k as f64 * 0.3).cos()];
+            portable.step_portable(entering, line.zc, resistance_times_p);
+            // SAFETY: AVX was detected above.
+            unsafe { avx.step_avx(entering, line.zc, resistance_times_p) };
+        }
+        let bits = |g: &Grid| {
+            let mut all = g.waves.clone();
+            all.extend(&g.unsteady.z);
+            all.extend(&g.thermal.p);
+            all.into_iter().map(f64::to_bits).collect::<Vec<_>>()
+        };
+        assert_ne!(portable.waves[0], 400_000.0, "the waves moved");
+        assert_eq!(bits(&portable), bits(&avx));
     }
 }
