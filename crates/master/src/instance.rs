@@ -200,6 +200,30 @@ impl Instance {
         }
     }
 
+    /// Sets one Real, Integer or Boolean variable from a value as
+    /// get_value gives it (an Integer rounded, a Boolean true when not 0).
+    pub fn set_value(&self, vr: u32, ty: VarType, value: f64) -> Result<(), CallError> {
+        let f = &self.fmu.library.functions;
+        match ty {
+            VarType::Real => self.set_real(&[vr], &[value]),
+            VarType::Integer => {
+                let v = value.round() as c_int;
+                self.check("fmi2SetInteger", unsafe { (f.set_integer)(self.component, &vr, 1, &v) }).map(|_| ())
+            }
+            VarType::Boolean => {
+                let v = (value != 0.0) as c_int;
+                self.check("fmi2SetBoolean", unsafe { (f.set_boolean)(self.component, &vr, 1, &v) }).map(|_| ())
+            }
+            // System::load refuses String connections.
+            VarType::String => Err(CallError {
+                instance: self.name.clone(),
+                function: "fmi2SetString",
+                status: 3,
+                message: Some("a String variable cannot be set from a number".into()),
+            }),
+        }
+    }
+
     /// Sets one variable from its text: a number, or true/false.
     pub fn set_text(&self, vr: u32, ty: VarType, text: &str) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;

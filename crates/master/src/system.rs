@@ -10,6 +10,7 @@
 //! for signal chains without such compensation (and set the tubes'
 //! `lag_compensation = false` if it is used on the rig).
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
@@ -51,8 +52,10 @@ pub struct System {
     pub components: Vec<Component>,
     links: Vec<Link>,
     /// The Real links grouped for one fmi2GetReal per source and one
-    /// fmi2SetReal per target, with buffers reused every step.
-    plan: std::cell::RefCell<Plan>,
+    /// fmi2SetReal per target, with buffers reused every step: all links
+    /// (Jacobi), and the links into each component (Gauss-Seidel).
+    plan: RefCell<Plan>,
+    plans_into: Vec<RefCell<Plan>>,
     bindings: Vec<(usize, String, String)>,
     pub default_start: Option<f64>,
     pub default_stop: Option<f64>,
@@ -72,12 +75,13 @@ struct Plan {
     values: Vec<f64>,
     read_buffer: Vec<f64>,
     write_buffer: Vec<f64>,
-    /// Links that are not Real, propagated one by one.
+    /// Links that are not Real, propagated one by one, and their values.
     others: Vec<Link>,
+    other_values: Vec<f64>,
 }
 
 impl Plan {
-    fn new(links: &[Link]) -> Plan {
+    fn new<'a>(links: impl IntoIterator<Item = &'a Link>) -> Plan {
         let mut plan = Plan::default();
         let mut slot = 0;
         for l in links {
@@ -102,9 +106,9 @@ impl Plan {
             slot += 1;
         }
         plan.values = vec![0.0; slot];
-        let most = links.len().max(1);
-        plan.read_buffer = vec![0.0; most];
-        plan.write_buffer = vec![0.0; most];
+        plan.read_buffer = vec![0.0; slot];
+        plan.write_buffer = vec![0.0; slot];
+        plan.other_values = Vec::with_capacity(plan.others.len());
         plan
     }
 }
@@ -141,6 +145,7 @@ impl System {
                     components: vec![component],
                     links: vec![],
                     plan: Default::default(),
+                    plans_into: vec![Default::default()],
                     bindings: vec![],
                     default_start: start,
                     default_stop: stop,
@@ -215,6 +220,11 @@ impl System {
             if inp.causality() != "input" {
                 return Err(Error::new(format!("connection {se}.{sc} -> {ee}.{ec}: {ee}.{ec} is not an input")));
             }
+            if out.var_type() == VarType::String || inp.var_type() == VarType::String {
+                return Err(Error::new(format!(
+                    "connection {se}.{sc} -> {ee}.{ec}: String connections are not supported (only Real, Integer and Boolean)"
+                )));
+            }
             links.push(Link {
                 from,
                 from_vr: out.value_reference,
@@ -230,12 +240,14 @@ impl System {
                 .filter_map(|c| c.instance.fmu.description.default_experiment.as_ref().and_then(|d| d.step_size))
                 .reduce(f64::min)
         });
-        let plan = std::cell::RefCell::new(Plan::new(&links));
+        let plan = RefCell::new(Plan::new(&links));
+        let plans_into = (0..components.len()).map(|k| RefCell::new(Plan::new(links.iter().filter(|l| l.to == k)))).collect();
         Ok(System {
             name: ssd.name,
             components,
             links,
             plan,
+            plans_into,
             bindings,
             default_start: ssd.start_time,
             default_stop: ssd.stop_time,
@@ -310,8 +322,12 @@ impl System {
     /// is read before any input is set, as Jacobi requires. With `measure`,
     /// returns the largest relative change of an input.
     fn propagate(&self, only: Option<usize>, measure: bool) -> Result<f64, CallError> {
-        if only.is_none() && !measure {
-            return self.propagate_all();
+        if !measure {
+            let plan = match only {
+                None => &self.plan,
+                Some(k) => &self.plans_into[k],
+            };
+            return self.run_plan(&mut plan.borrow_mut());
         }
         let links: Vec<&Link> = self.links.iter().filter(|l| only.is_none_or(|k| l.to == k)).collect();
         let mut values = Vec::with_capacity(links.len());
@@ -332,10 +348,9 @@ impl System {
         Ok(change)
     }
 
-    /// Every connection, batched: reads all sources first, then sets.
-    fn propagate_all(&self) -> Result<f64, CallError> {
-        let mut plan = self.plan.borrow_mut();
-        let Plan { reads, writes, values, read_buffer, write_buffer, others } = &mut *plan;
+    /// The plan's connections, batched: reads all sources first, then sets.
+    fn run_plan(&self, plan: &mut Plan) -> Result<f64, CallError> {
+        let Plan { reads, writes, values, read_buffer, write_buffer, others, other_values } = plan;
         for (component, vrs, slots) in reads.iter() {
             let out = &mut read_buffer[..vrs.len()];
             self.components[*component].instance.get_real(vrs, out)?;
@@ -343,7 +358,7 @@ impl System {
                 values[*slot] = *v;
             }
         }
-        let mut other_values = Vec::new();
+        other_values.clear();
         for l in others.iter() {
             other_values.push(self.components[l.from].instance.get_value(l.from_vr, l.from_type)?);
         }
@@ -354,19 +369,15 @@ impl System {
             }
             self.components[*component].instance.set_real(vrs, input)?;
         }
-        for (l, value) in others.iter().zip(other_values) {
-            self.set_link_input(l, value)?;
+        for (l, value) in others.iter().zip(other_values.iter()) {
+            self.set_link_input(l, *value)?;
         }
         Ok(0.0)
     }
 
-    /// Sets a connection's input; Integer and Boolean inputs go through their own setters.
+    /// Sets a connection's input through the setter of its type.
     fn set_link_input(&self, l: &Link, value: f64) -> Result<(), CallError> {
-        let target = &self.components[l.to].instance;
-        match l.to_type {
-            VarType::Real => target.set_real(&[l.to_vr], &[value]),
-            ty => target.set_text(l.to_vr, ty, &format!("{}", value as i64)),
-        }
+        self.components[l.to].instance.set_value(l.to_vr, l.to_type, value)
     }
 
     /// Sets the free inputs fed from the input table at time t.
