@@ -234,7 +234,7 @@ SSD_HEAD = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def test_a_bare_ssd_with_an_ssv_file_and_both_schemes(tmp_path):
+def write_chain(tmp_path):
     shutil.copy(COUNTER, tmp_path / "counter.fmu")
     (tmp_path / "first.ssv").write_text("""<?xml version="1.0" encoding="UTF-8"?>
 <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="p">
@@ -247,6 +247,11 @@ def test_a_bare_ssd_with_an_ssv_file_and_both_schemes(tmp_path):
   </ssd:System>
   <ssd:DefaultExperiment startTime="0" stopTime="1"/>
 </ssd:SystemStructureDescription>""")
+    return tmp_path / "chain.ssd"
+
+
+def test_a_bare_ssd_with_an_ssv_file_and_both_schemes(tmp_path):
+    write_chain(tmp_path)
     results = {}
     for scheme in ["jacobi", "gauss-seidel"]:
         out = tmp_path / f"{scheme}.csv"
@@ -310,3 +315,23 @@ def test_the_thesis_experiment_writes_its_report(tmp_path):
     assert pz[0.5] < pz[1.0] < pz[2.5], "faster commands are harder to track"
     text = (out / "summary.md").read_text()
     assert "Against the thesis's claims" in text and "best stable gain" in text
+
+
+def test_parallel_stepping_writes_the_serial_results_and_stops_the_same(tmp_path):
+    chain = write_chain(tmp_path)
+    # 0.8 s of 0.01 s steps: the parallel phase starts after 50 timed steps.
+    texts = {}
+    for threads in [1, 2]:
+        out = tmp_path / f"t{threads}.csv"
+        result = master("run", chain, "--step", 0.01, "--threads", threads, "--output", out)
+        assert "first ended the simulation at t = 0.8" in result.stdout, result.stdout
+        texts[threads] = out.read_text()
+    assert texts[1] == texts[2] and texts[1].count("\n") == 82
+    out = tmp_path / "fail.csv"
+    result = master("run", chain, "--step", 0.01, "--threads", 2, "--param", "second.fail_at=0.7", "--output", out,
+                    check=False)
+    assert result.returncode != 0
+    assert "second" in result.stderr and "t = 0.7" in result.stderr and "fmi2Error" in result.stderr, result.stderr
+    assert abs(read_csv(out)["time"][-1] - 0.7) < 1e-9, "the rows up to the failure are written"
+    refused = master("run", chain, "--threads", 2, "--gauss-seidel", check=False)
+    assert refused.returncode != 0 and "--threads needs the Jacobi scheme" in refused.stderr

@@ -6,6 +6,7 @@ pub mod experiment;
 pub mod fmu;
 pub mod input;
 pub mod instance;
+pub mod parallel;
 pub mod plot;
 pub mod run;
 pub mod ssp;

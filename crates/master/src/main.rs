@@ -50,6 +50,10 @@ enum Command {
         /// Step in the order of the connection graph instead of Jacobi.
         #[arg(long)]
         gauss_seidel: bool,
+        /// Step the instances of a Jacobi step on this many threads (results
+        /// bitwise the same as serial; pays only for costly doSteps).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
+        threads: u32,
         /// Ask the FMUs for debug logging.
         #[arg(long)]
         debug_logging: bool,
@@ -80,7 +84,11 @@ fn controller_equal_gain() -> f64 {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { system, stop_time, step, params, input, output, output_interval, plot, gauss_seidel, debug_logging } => {
+        Command::Run { system, stop_time, step, params, input, output, output_interval, plot, gauss_seidel, threads, debug_logging } => {
+            if gauss_seidel && threads > 1 {
+                eprintln!("master: --threads needs the Jacobi scheme: Gauss-Seidel steps one instance after another");
+                return ExitCode::FAILURE;
+            }
             let options = Options {
                 system,
                 stop_time,
@@ -91,6 +99,7 @@ fn main() -> ExitCode {
                 output_interval,
                 plot,
                 scheme: if gauss_seidel { Scheme::GaussSeidel } else { Scheme::Jacobi },
+                threads: threads as usize,
                 logging_on: debug_logging,
                 progress: true,
             };

@@ -19,6 +19,8 @@ pub struct Options {
     pub output_interval: Option<f64>,
     pub plot: Option<PathBuf>,
     pub scheme: Scheme,
+    /// Threads for the doSteps of a Jacobi step; 1 is serial.
+    pub threads: usize,
     pub logging_on: bool,
     pub progress: bool,
 }
@@ -78,6 +80,7 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
     };
 
     system.initialize(start, &overrides, &inputs, table.as_ref())?;
+    system.set_threads(options.threads);
 
     let file = std::fs::File::create(&options.output)
         .map_err(|e| Error::new(format!("cannot create {}: {e}", options.output.display())))?;

@@ -18,6 +18,7 @@ use std::rc::Rc;
 use crate::fmu::{unpack, Fmu, ScalarVariable, Unpacked, VarType};
 use crate::input::InputTable;
 use crate::instance::{CallError, Instance, Step};
+use crate::parallel::Team;
 use crate::ssp::{parse_ssd, Ssd};
 use crate::Error;
 
@@ -56,6 +57,8 @@ pub struct System {
     /// (Jacobi), and the links into each component (Gauss-Seidel).
     plan: RefCell<Plan>,
     plans_into: Vec<RefCell<Plan>>,
+    /// Threads for Jacobi's doSteps (see [`crate::parallel`]); 1 is serial.
+    threads: std::cell::Cell<usize>,
     bindings: Vec<(usize, String, String)>,
     pub default_start: Option<f64>,
     pub default_stop: Option<f64>,
@@ -146,6 +149,7 @@ impl System {
                     links: vec![],
                     plan: Default::default(),
                     plans_into: vec![Default::default()],
+                    threads: 1.into(),
                     bindings: vec![],
                     default_start: start,
                     default_stop: stop,
@@ -248,6 +252,7 @@ impl System {
             links,
             plan,
             plans_into,
+            threads: 1.into(),
             bindings,
             default_start: ssd.start_time,
             default_stop: ssd.stop_time,
@@ -493,6 +498,12 @@ impl System {
         })
     }
 
+    /// Steps the instances of a Jacobi step on this many threads (opt-in;
+    /// 1, the default, is serial). The results are bitwise the same.
+    pub fn set_threads(&self, threads: usize) {
+        self.threads.set(threads.max(1));
+    }
+
     /// Runs from `start` to `stop` in steps of h; the last step is shorter
     /// when h does not divide the span. `record(t)` is called once at the
     /// start and after each step.
@@ -510,34 +521,65 @@ impl System {
         if let Err(error) = record(start, self) {
             return Ended::Failed { time: start, error };
         }
-        let order = match scheme {
+        let order: Vec<usize> = match scheme {
             Scheme::Jacobi => (0..self.components.len()).collect(),
             Scheme::GaussSeidel => self.gauss_seidel_order(),
         };
+        let threads = self.threads.get();
+        if scheme == Scheme::Jacobi && threads > 1 {
+            let board = Team::board(&self.components);
+            return std::thread::scope(|scope| {
+                let mut team = Team::start(scope, &board, threads);
+                self.run_steps(start, h, stop, inputs, table, record, |t, h, ended| {
+                    self.propagate(None, false)?;
+                    team.step(t, h, |c, result| self.note_step(c, result?, ended))
+                })
+            });
+        }
+        self.run_steps(start, h, stop, inputs, table, record, |t, h, ended| {
+            if scheme == Scheme::Jacobi {
+                // Every input from the outputs of the last point, then every step.
+                self.propagate(None, false)?;
+            }
+            for &c in &order {
+                if scheme == Scheme::GaussSeidel {
+                    self.propagate(Some(c), false)?;
+                }
+                self.note_step(c, self.components[c].instance.do_step(t, h)?, ended)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Keeps the first instance that ends the simulation.
+    fn note_step(&self, c: usize, step: Step, ended: &mut Option<String>) -> Result<(), CallError> {
+        if step == Step::Terminated {
+            ended.get_or_insert_with(|| self.components[c].name.clone());
+        }
+        Ok(())
+    }
+
+    /// The stepping loop around `step_all(t, h, ended)`, which steps every
+    /// instance (each one, even after one ends the run, so the last row is
+    /// of one time) and names in `ended` an instance that ended it.
+    #[allow(clippy::too_many_arguments)]
+    fn run_steps(
+        &self,
+        start: f64,
+        h: f64,
+        stop: f64,
+        inputs: &[(usize, u32, usize)],
+        table: Option<&InputTable>,
+        mut record: impl FnMut(f64, &System) -> Result<(), CallError>,
+        mut step_all: impl FnMut(f64, f64, &mut Option<String>) -> Result<(), CallError>,
+    ) -> Ended {
         let steps = ((stop - start) / h - 1e-9).ceil().max(0.0) as u64;
         for k in 0..steps {
             let t = start + k as f64 * h;
             let t_next = (start + (k + 1) as f64 * h).min(stop);
             let h = t_next - t;
-            // Every instance finishes the step, even after one ends the run,
-            // so the last row is of one time.
-            let result = (|| -> Result<Option<String>, CallError> {
-                self.apply_inputs(inputs, table, t)?;
-                let mut ended = None;
-                if scheme == Scheme::Jacobi {
-                    // Every input from the outputs of the last point, then every step.
-                    self.propagate(None, false)?;
-                }
-                for &c in &order {
-                    if scheme == Scheme::GaussSeidel {
-                        self.propagate(Some(c), false)?;
-                    }
-                    if self.components[c].instance.do_step(t, h)? == Step::Terminated {
-                        ended.get_or_insert_with(|| self.components[c].name.clone());
-                    }
-                }
-                Ok(ended)
-            })();
+            let mut ended = None;
+            let result = self.apply_inputs(inputs, table, t).and_then(|()| step_all(t, h, &mut ended)).map(|()| ended);
             match result {
                 Ok(None) => {
                     if let Err(error) = record(t_next, self) {

@@ -1,5 +1,5 @@
 //! Steady-state stepping allocates nothing: neither the master's loop
-//! (propagation, doStep calls, sampling the results) nor any of the four
+//! (propagation, doStep calls, sampling the results; serial or parallel) nor any of the four
 //! FMUs' calls per step (fmi2SetReal, fmi2DoStep, fmi2GetReal), counted with
 //! a counting global allocator. The FMUs run here through the same generic
 //! C-ABI functions their shared libraries export, linked in-process so that
@@ -118,9 +118,10 @@ fn every_fmu_steps_without_allocating() {
 #[test]
 fn the_masters_step_loop_does_not_allocate() {
     let ssp = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fmu/rig.ssp");
-    for scheme in [Scheme::Jacobi, Scheme::GaussSeidel] {
+    for (scheme, threads) in [(Scheme::Jacobi, 1), (Scheme::GaussSeidel, 1), (Scheme::Jacobi, 2)] {
         let system = System::load(&ssp, false, 3).expect("built rig");
         system.initialize(0.0, &[], &[], None).expect("initializes");
+        system.set_threads(threads);
         let mut row = Vec::with_capacity(system.columns().len());
         let (mut k, mut before, mut after) = (0, 0, 0);
         let ended = system.run(0.0, H, 0.5, scheme, &[], None, |_, sys| {
@@ -135,7 +136,7 @@ fn the_masters_step_loop_does_not_allocate() {
         });
         assert!(matches!(ended, master::system::Ended::Completed), "{scheme:?}");
         let per_step = (after - before) as f64 / (k - 100) as f64;
-        println!("{scheme:?}: {per_step} allocations per step over {} steps", k - 100);
-        assert_eq!(per_step, 0.0, "{scheme:?}");
+        println!("{scheme:?} on {threads} thread(s): {per_step} allocations per step over {} steps", k - 100);
+        assert_eq!(per_step, 0.0, "{scheme:?} on {threads} thread(s)");
     }
 }

@@ -1,0 +1,37 @@
+//! Parallel Jacobi stepping gives bitwise the serial results, on both rigs,
+//! past the calibration steps and through the thread hand-offs. Needs
+//! fmu/rig.ssp and fmu/rig-long.ssp (tests/run.sh builds them).
+
+use std::path::PathBuf;
+
+use master::system::{Ended, Scheme, System};
+
+fn rows(ssp: &str, threads: usize) -> Vec<Vec<u64>> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fmu").join(ssp);
+    let system = System::load(&path, false, 3).expect("built rig");
+    system.initialize(0.0, &[], &[], None).expect("initializes");
+    system.set_threads(threads);
+    let mut rows = Vec::new();
+    let mut row = Vec::new();
+    let ended = system.run(0.0, 2e-4, 0.4, Scheme::Jacobi, &[], None, |t, sys| {
+        sys.sample(&mut row)?;
+        rows.push(std::iter::once(t).chain(row.iter().copied()).map(f64::to_bits).collect());
+        Ok(())
+    });
+    assert!(matches!(ended, Ended::Completed), "{ssp} on {threads} threads");
+    rows
+}
+
+#[test]
+fn parallel_stepping_is_bitwise_serial() {
+    for ssp in ["rig.ssp", "rig-long.ssp"] {
+        let serial = rows(ssp, 1);
+        assert_eq!(serial.len(), 2001);
+        for threads in [2, 3, 6] {
+            let parallel = rows(ssp, threads);
+            let first = serial.iter().zip(&parallel).position(|(a, b)| a != b);
+            assert_eq!(first, None, "{ssp} on {threads} threads differs from serial from row {first:?}");
+            assert_eq!(serial.len(), parallel.len());
+        }
+    }
+}
