@@ -41,6 +41,8 @@ pub enum Status {
 }
 
 const ERROR: c_int = Status::Error as c_int;
+/// Booleans converted per call without allocating, this many at a time.
+const BOOLEAN_CHUNK: usize = 32;
 const CO_SIMULATION: c_int = 1;
 const LAST_SUCCESSFUL_TIME: c_int = 2;
 const TERMINATED: c_int = 3;
@@ -288,12 +290,15 @@ pub unsafe fn get_boolean<M: Model>(c: Component, vr: *const ValueReference, n: 
     with_instance::<M>(c, "fmi2GetBoolean", allowed::GET, |inst| {
         let vrs = slice(vr, n, "vr[]")?;
         let out = slice_mut(value, n, "value[]")?;
-        let mut values = vec![false; n];
-        let status = inst.get_boolean(vrs, &mut values)?;
-        for (o, v) in out.iter_mut().zip(values) {
-            *o = v as c_int;
+        // fmi2Boolean is an int and the model's a bool: through a stack buffer.
+        for (vrs, out) in vrs.chunks(BOOLEAN_CHUNK).zip(out.chunks_mut(BOOLEAN_CHUNK)) {
+            let mut values = [false; BOOLEAN_CHUNK];
+            inst.get_boolean(vrs, &mut values[..vrs.len()])?;
+            for (o, v) in out.iter_mut().zip(values) {
+                *o = v as c_int;
+            }
         }
-        Ok(status)
+        Ok(Status::Ok)
     })
 }
 
@@ -328,8 +333,15 @@ pub unsafe fn set_integer<M: Model>(c: Component, vr: *const ValueReference, n: 
 /// Pointers as FMI 2.0 requires.
 pub unsafe fn set_boolean<M: Model>(c: Component, vr: *const ValueReference, n: usize, value: *const c_int) -> c_int {
     with_instance::<M>(c, "fmi2SetBoolean", allowed::SET, |inst| {
-        let values: Vec<bool> = slice(value, n, "value[]")?.iter().map(|v| *v != 0).collect();
-        inst.set_boolean(slice(vr, n, "vr[]")?, &values)
+        let (vrs, given) = (slice(vr, n, "vr[]")?, slice(value, n, "value[]")?);
+        for (vrs, given) in vrs.chunks(BOOLEAN_CHUNK).zip(given.chunks(BOOLEAN_CHUNK)) {
+            let mut values = [false; BOOLEAN_CHUNK];
+            for (v, g) in values.iter_mut().zip(given) {
+                *v = *g != 0;
+            }
+            inst.set_boolean(vrs, &values[..vrs.len()])?;
+        }
+        Ok(Status::Ok)
     })
 }
 

@@ -36,6 +36,8 @@ pub struct Component {
     pub instance: Instance,
     /// Every output of the FMU, in modelDescription order: (name, vr, type).
     pub outputs: Vec<(String, u32, VarType)>,
+    /// Their value references when all are Real, to read them in one call.
+    real_outputs: Option<Vec<u32>>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -179,13 +181,14 @@ impl System {
     }
 
     fn component(fmu: Rc<Fmu>, name: &str, logging_on: bool, echo_from: i32) -> Result<Component, Error> {
-        let outputs = fmu
+        let outputs: Vec<_> = fmu
             .description
             .with_causality("output")
             .map(|v| (v.name.clone(), v.value_reference, v.var_type()))
             .collect();
+        let real_outputs = outputs.iter().all(|o| o.2 == VarType::Real).then(|| outputs.iter().map(|o| o.1).collect());
         let instance = Instance::new(fmu, name, logging_on, echo_from)?;
-        Ok(Component { name: name.to_string(), instance, outputs })
+        Ok(Component { name: name.to_string(), instance, outputs, real_outputs })
     }
 
     fn from_ssd(ssd: Ssd, base: &Path, logging_on: bool, echo_from: i32) -> Result<System, Error> {
@@ -480,8 +483,17 @@ impl System {
     pub fn sample(&self, row: &mut Vec<f64>) -> Result<(), CallError> {
         row.clear();
         for c in &self.components {
-            for (_, vr, ty) in &c.outputs {
-                row.push(c.instance.get_value(*vr, *ty)?);
+            match &c.real_outputs {
+                Some(vrs) => {
+                    let start = row.len();
+                    row.resize(start + vrs.len(), 0.0);
+                    c.instance.get_real(vrs, &mut row[start..])?;
+                }
+                None => {
+                    for (_, vr, ty) in &c.outputs {
+                        row.push(c.instance.get_value(*vr, *ty)?);
+                    }
+                }
             }
         }
         Ok(())

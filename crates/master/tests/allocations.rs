@@ -1,11 +1,12 @@
 //! Steady-state stepping allocates nothing: neither the master's loop
-//! (propagation, doStep calls, sampling the results; serial or parallel) nor any of the four
-//! FMUs' calls per step (fmi2SetReal, fmi2DoStep, fmi2GetReal), counted with
-//! a counting global allocator. The FMUs run here through the same generic
-//! C-ABI functions their shared libraries export, linked in-process so that
-//! this allocator sees them. The master runs fmu/rig.ssp (tests/run.sh
-//! builds it); its FMUs allocate through their own libraries, not counted
-//! here, which is what the first test is for.
+//! (propagation, doStep calls, sampling the results; serial or parallel)
+//! nor any of the four FMUs' calls per step (fmi2SetReal, fmi2DoStep,
+//! fmi2GetReal/Integer/Boolean), counted with a counting global allocator.
+//! The FMUs run here through the same generic C-ABI functions their shared
+//! libraries export, linked in-process so that this allocator sees them.
+//! The master runs fmu/rig.ssp (tests/run.sh builds it); its FMUs allocate
+//! through their own libraries, not counted here, which is what the first
+//! test is for.
 
 use std::alloc::{GlobalAlloc, Layout, System as Heap};
 use std::cell::Cell;
@@ -58,11 +59,14 @@ const H: f64 = 2e-4;
 /// Allocations over 2000 steps of one FMU, after 100 steps of warm-up, with
 /// every Real input set (its start value, varied) and every Real output read.
 fn allocations_per_step<M: Model>() -> f64 {
-    let vrs = |causality: Causality| -> Vec<u32> {
+    let vrs = |causality: Causality, of_type: fn(&Field<M>) -> bool| -> Vec<u32> {
         let table = M::variables();
-        (0..table.len()).filter(|&k| table[k].causality == causality && matches!(table[k].field, Field::Real(_))).map(|k| k as u32 + 1).collect()
+        (0..table.len()).filter(|&k| table[k].causality == causality && of_type(&table[k].field)).map(|k| k as u32 + 1).collect()
     };
-    let (inputs, outputs) = (vrs(Causality::Input), vrs(Causality::Output));
+    let inputs = vrs(Causality::Input, |f| matches!(f, Field::Real(_)));
+    let outputs = vrs(Causality::Output, |f| matches!(f, Field::Real(_)));
+    let integers = vrs(Causality::Output, |f| matches!(f, Field::Integer(_)));
+    let booleans = vrs(Causality::Output, |f| matches!(f, Field::Boolean(_)));
     let name = CString::new("probe").unwrap();
     let guid = CString::new(fmi2_export::model_description::guid::<M>()).unwrap();
     let functions = CallbackFunctions {
@@ -83,6 +87,7 @@ fn allocations_per_step<M: Model>() -> f64 {
         assert_eq!(ffi::get_real::<M>(c, inputs.as_ptr(), inputs.len(), start.as_mut_ptr()), ok);
         let mut u = start.clone();
         let mut y = vec![0.0; outputs.len()];
+        let (mut yi, mut yb) = (vec![0; integers.len()], vec![0; booleans.len()]);
         let mut before = 0;
         for k in 0..2100 {
             if k == 100 {
@@ -94,6 +99,8 @@ fn allocations_per_step<M: Model>() -> f64 {
             assert_eq!(ffi::set_real::<M>(c, inputs.as_ptr(), inputs.len(), u.as_ptr()), ok);
             assert_eq!(ffi::do_step::<M>(c, k as f64 * H, H, 1), ok, "{} steps", M::INFO.identifier);
             assert_eq!(ffi::get_real::<M>(c, outputs.as_ptr(), outputs.len(), y.as_mut_ptr()), ok);
+            assert_eq!(ffi::get_integer::<M>(c, integers.as_ptr(), integers.len(), yi.as_mut_ptr()), ok);
+            assert_eq!(ffi::get_boolean::<M>(c, booleans.as_ptr(), booleans.len(), yb.as_mut_ptr()), ok);
         }
         let per_step = (allocations() - before) as f64 / 2000.0;
         ffi::free_instance::<M>(c);
