@@ -89,19 +89,20 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
     let mut header = vec!["time".to_string()];
     header.extend(columns.iter().cloned());
     csv.write_record(&header).map_err(|e| Error::new(e.to_string()))?;
+    // The header may need quoting; numbers never do, so rows go straight to the file.
+    let out = csv.into_inner().map_err(|e| Error::new(format!("cannot write {}: {e}", options.output.display())))?;
+    let mut rows = RowWriter::start(out, columns.len() + 1);
 
     let began = Instant::now();
     let bar = indicatif::ProgressBar::hidden();
     let mut shown = false;
     let mut row = Vec::with_capacity(columns.len());
-    let mut number = ryu::Buffer::new();
     let mut kept: Vec<Vec<f64>> = Vec::new();
     let mut k: u64 = 0;
-    let mut write_failed = None;
     let ended = system.run(start, h, stop, options.scheme, &inputs, table.as_ref(), |t, sys| {
         let due = k.is_multiple_of(every) || k == steps;
         k += 1;
-        if options.progress && !shown && began.elapsed().as_secs_f64() > 1.0 {
+        if options.progress && !shown && k.is_multiple_of(256) && began.elapsed().as_secs_f64() > 1.0 {
             shown = true;
             bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
             bar.set_length(steps);
@@ -116,14 +117,7 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
         }
         if due {
             sys.sample(&mut row)?;
-            // Shortest round-trip text, written field by field: no allocation per row.
-            let written = std::iter::once(t)
-                .chain(row.iter().copied())
-                .try_for_each(|v| csv.write_field(number.format(v)))
-                .and_then(|()| csv.write_record(None::<&[u8]>));
-            if let Err(e) = written {
-                write_failed.get_or_insert(e.to_string());
-            }
+            rows.push(t, &row);
             if options.plot.is_some() {
                 let mut r = vec![t];
                 r.extend_from_slice(&row);
@@ -133,10 +127,7 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
         Ok(())
     });
     bar.finish_and_clear();
-    csv.flush().map_err(|e| Error::new(format!("cannot write {}: {e}", options.output.display())))?;
-    if let Some(e) = write_failed {
-        return Err(Error::new(format!("cannot write {}: {e}", options.output.display())));
-    }
+    rows.finish().map_err(|e| Error::new(format!("cannot write {}: {e}", options.output.display())))?;
     let wall = began.elapsed().as_secs_f64();
     let done = (k.saturating_sub(1)).min(steps);
     let simulated = match &ended {
@@ -149,4 +140,76 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
     }
     let _ = std::io::stdout().flush();
     Ok(Summary { simulated, wall, steps: done, instances: system.components.len(), ended })
+}
+
+/// Result rows formatted and written on a thread of their own, so that the
+/// stepping loop only copies numbers. Rows travel in blocks whose buffers
+/// come back to be reused: no allocation per row once a few are in use.
+struct RowWriter {
+    width: usize,
+    block: Vec<f64>,
+    full: Option<std::sync::mpsc::SyncSender<Vec<f64>>>,
+    spare: std::sync::mpsc::Receiver<Vec<f64>>,
+    writer: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+}
+
+impl RowWriter {
+    const ROWS_PER_BLOCK: usize = 256;
+    const BLOCKS: usize = 4;
+
+    fn start(mut out: impl Write + Send + 'static, width: usize) -> Self {
+        let (full, blocks) = std::sync::mpsc::sync_channel::<Vec<f64>>(Self::BLOCKS);
+        let (give_back, spare) = std::sync::mpsc::sync_channel(Self::BLOCKS);
+        let writer = std::thread::spawn(move || {
+            let mut number = ryu::Buffer::new();
+            let mut failed = None;
+            for mut block in blocks {
+                for row in block.chunks(width) {
+                    if failed.is_some() {
+                        break;
+                    }
+                    for (k, v) in row.iter().enumerate() {
+                        let separator: &[u8] = if k + 1 == width { b"\n" } else { b"," };
+                        // Shortest round-trip text.
+                        if let Err(e) = out.write_all(number.format(*v).as_bytes()).and_then(|()| out.write_all(separator)) {
+                            failed = Some(e);
+                            break;
+                        }
+                    }
+                }
+                block.clear();
+                let _ = give_back.try_send(block);
+            }
+            match failed {
+                Some(e) => Err(e),
+                None => out.flush(),
+            }
+        });
+        RowWriter { width, block: Vec::with_capacity(width * Self::ROWS_PER_BLOCK), full: Some(full), spare, writer: Some(writer) }
+    }
+
+    fn push(&mut self, t: f64, row: &[f64]) {
+        debug_assert_eq!(row.len() + 1, self.width);
+        self.block.push(t);
+        self.block.extend_from_slice(row);
+        if self.block.len() >= self.width * Self::ROWS_PER_BLOCK {
+            let next = self.spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.width * Self::ROWS_PER_BLOCK));
+            let block = std::mem::replace(&mut self.block, next);
+            if let Some(full) = &self.full {
+                let _ = full.send(block);
+            }
+        }
+    }
+
+    /// Writes what is left and waits for the file to be complete.
+    fn finish(mut self) -> std::io::Result<()> {
+        if let Some(full) = self.full.take() {
+            let _ = full.send(std::mem::take(&mut self.block));
+        }
+        match self.writer.take().map(|w| w.join()) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(std::io::Error::other("the results writer panicked")),
+            None => Ok(()),
+        }
+    }
 }
