@@ -1,28 +1,36 @@
 """The rig on several co-simulation tools, side by side in one run.
 
-Same six instances (fmu/rig.ssp), same communication step, 10 s of rig time,
-results every 1 ms. For each: wall time, real-time factor and the ratio of
-its wall time to the bundled master's. Runs are bounded in time.
+Same six instances (fmu/rig.ssp: its FMUs, connections and parameters),
+same communication step, 10 s of rig time, results every 1 ms. For each
+tool: wall time of the whole process (start-up included; the fastest of a
+few runs for the quick ones), real-time factor, ratio to the bundled
+master's wall time, peak memory, and the largest piston position error
+against the monolithic rig at δ = 10 µs. Every run is bounded in time.
 
-    .venv/bin/python bench/rig_bench.py [--step 2e-4] [--quick]
+    .venv/bin/python bench/rig_bench.py [--step 2e-4] [--stop 10] [--repeat 5] [--callgrind]
 
-Contenders: the bundled master; the monolithic rig (no FMI, same step:
-the speed limit); fmpy's C FMUContainer (fmpy 0.3.27, serial and with
-parallelDoStep) run by fmpy.simulate_fmu; fmpy.ssp.simulate_ssp (1 s, timed
-and scaled to 10 s, flagged). Peak memory is each child's maximum resident set.
+Build first (bash fmu/build.sh). The peer tools get venvs of their own,
+pinned, made on first use by bench/venv.sh: fmpy 0.3.27 for its C
+FMUContainer (.venv-container, as the tests), fmu-manipulation-toolbox 2.0
+(.venv-bench-fmt) and CoFmuPy 1.0.0 (.venv-bench-cofmupy, about 1 GB).
+With --callgrind it also counts, under valgrind, the share of the master's
+instructions spent outside FMI calls.
 """
 
 import argparse
 import os
-import signal
 import pathlib
+import re
+import signal
 import subprocess
 import sys
 import tempfile
 
-REPO = pathlib.Path(__file__).resolve().parent.parent
-STOP = 10.0
+import numpy as np
 
+REPO = pathlib.Path(__file__).resolve().parent.parent
+BENCH = REPO / "bench"
+MASTER = REPO / "target/release/master"
 
 # Runs a command in a fresh launcher, which reports the command's own peak
 # resident memory (RUSAGE_CHILDREN of the launcher holds just that child).
@@ -35,76 +43,180 @@ LAUNCHER = (
 
 
 def timed(command, timeout):
+    """(wall, note, peak MiB) of one run; wall None when it failed or timed out."""
     # A session of its own, so that a timeout ends the whole process group
     # (a spinning container would otherwise skew every later row).
-    child = subprocess.Popen([sys.executable, "-c", LAUNCHER, *command], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True, start_new_session=True)
+    child = subprocess.Popen([sys.executable, "-c", LAUNCHER, *map(str, command)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         stdout, stderr = child.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         os.killpg(child.pid, signal.SIGKILL)
         child.communicate()
         return None, f"timed out after {timeout} s (killed)", None
-
-    class Out:
-        pass
-    out = Out()
-    out.stdout, out.stderr = stdout, stderr
-    wall, peak_kib, code = out.stdout.split()[-3:]
+    wall, peak_kib, code = stdout.split()[-3:]
     if int(code) != 0:
-        lines = out.stderr.strip().splitlines() or ["failed"]
-        return None, lines[-1][:120], None
+        lines = stderr.strip().splitlines() or ["failed"]
+        return None, lines[-1][:160], None
     return float(wall), "", int(peak_kib) / 1024.0
 
 
-def python_job(python, code, timeout):
-    return timed([str(python), "-c", code], timeout)
+def fastest(command, timeout, repeat):
+    runs = [timed(command, timeout) for _ in range(repeat)]
+    done = [r for r in runs if r[0] is not None]
+    if not done:
+        return runs[0]
+    return min(done, key=lambda r: r[0])
+
+
+def positions(csv, column="cylinder.x"):
+    data = np.genfromtxt(csv, delimiter=",", names=True, deletechars="")
+    return data["time"], data[column]
+
+
+def error_mm(csv, reference, column="cylinder.x"):
+    t, x = positions(csv, column)
+    rt, rx = reference
+    keep = t <= rt[-1] + 1e-9
+    return float(np.max(np.abs(x[keep] - np.interp(t[keep], rt, rx)))) * 1e3
+
+
+def python_simulation(python, fmu, stop, h, out, column):
+    """Code that runs an FMU in fmpy.simulate_fmu and saves time and piston position."""
+    return [str(python), "-c",
+            "import numpy as np; from fmpy import simulate_fmu; "
+            f"r = simulate_fmu({str(fmu)!r}, stop_time={stop}, step_size={h}, output_interval=1e-3); "
+            f"np.savetxt({str(out)!r}, np.c_[r['time'], r[{column!r}]], delimiter=',', header='time,cylinder.x', comments='')"]
+
+
+def callgrind_overhead(tmp, h):
+    """Instruction shares of the master under callgrind, 1 s of rig time."""
+    out = tmp / "callgrind.out"
+    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(MASTER), "run",
+                    str(REPO / "fmu/rig.ssp"), "--stop-time", "1", "--step", str(h), "--output-interval", "1e-3",
+                    "--output", str(tmp / "callgrind.csv")], check=True, capture_output=True)
+    text = subprocess.run(["callgrind_annotate", "--inclusive=yes", str(out)], check=True, capture_output=True,
+                          text=True).stdout
+    inclusive = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*([\d,]+) \([ \d.]+%\)\s+\S*?:(.+?) \[", line)
+        if m:
+            name = m.group(2).strip()
+            inclusive[name] = max(inclusive.get(name, 0), int(m.group(1).replace(",", "")))
+    total = int(re.search(r"([\d,]+) \([ \d.]+%\)\s+PROGRAM TOTALS", text).group(1).replace(",", ""))
+    stepping = inclusive["master::system::System::run"]
+    fmi = sum(v for k, v in inclusive.items() if re.fullmatch(r"fmi2(DoStep|[GS]et(Real|Integer|Boolean))", k))
+    writer = max((v for k, v in inclusive.items() if k.startswith("master::run::RowWriter::start::")), default=0)
+    return total, stepping, fmi, writer
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--step", type=float, default=2e-4)
-    parser.add_argument("--quick", action="store_true", help="1 s instead of 10 s")
+    parser.add_argument("--stop", type=float, default=10.0)
+    parser.add_argument("--repeat", type=int, default=5, help="runs of each quick tool; the fastest counts")
+    parser.add_argument("--callgrind", action="store_true")
     args = parser.parse_args()
-    h, stop = args.step, 1.0 if args.quick else STOP
+    h, stop, repeat = args.step, args.stop, args.repeat
+    subprocess.run(["bash", str(BENCH / "venv.sh")], check=True)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="rig-bench-"))
-    venv, container_venv = REPO / ".venv" / "bin" / "python", REPO / ".venv-container" / "bin" / "python"
+    venv, container_venv = REPO / ".venv/bin/python", REPO / ".venv-container/bin/python"
+    fmt_venv, cofmupy_venv = REPO / ".venv-bench-fmt/bin/python", REPO / ".venv-bench-cofmupy/bin/python"
+
+    print(f"reference: the monolithic rig at δ = 10 µs, {stop:g} s ...", flush=True)
+    subprocess.run([REPO / "target/release/rig-reference", "--stop", str(stop), "--delta", "1e-5", "--csv",
+                    tmp / "reference.csv"], check=True, capture_output=True)
+    reference = positions(tmp / "reference.csv")
     rows = []
 
-    wall, note, mem = timed([str(REPO / "target/release/master"), "run", str(REPO / "fmu/rig.ssp"), "--stop-time", str(stop),
-                             "--step", str(h), "--output-interval", "1e-3", "--output", str(tmp / "master.csv")], 120)
-    rows.append(("bundled master", wall, note, mem))
-    master_wall = wall
+    def row(name, result, csv=None, note="", column="cylinder.x"):
+        wall, failure, mem = result
+        error = error_mm(csv, reference, column) if wall is not None and csv else None
+        rows.append((name, wall, mem, error, failure or note))
+        print(f"  {name}: {wall if wall is None else round(wall, 3)} s {failure or note}", flush=True)
 
-    wall, note, mem = timed([str(REPO / "target/release/rig-reference"), "--stop", str(stop), "--delta", str(h)], 120)
-    rows.append((f"monolithic rig (no FMI, δ = {h * 1e3:g} ms)", wall, note, mem))
+    def master(name, *extra, note=""):
+        csv = tmp / f"master{len(rows)}.csv"
+        command = [MASTER, "run", REPO / "fmu/rig.ssp", "--stop-time", stop, "--step", h, "--output-interval", "1e-3",
+                   "--output", csv, *extra]
+        row(name, fastest(command, 120, repeat), csv, note)
+
+    master("bundled master")
+    master("bundled master, --threads 2", "--threads", "2")
+    master("bundled master, tubes with n_segments = 10", "--param", "tube_a.n_segments=10", "--param",
+           "tube_b.n_segments=10", note="not the default line (DESIGN: N = 20)")
+    csv = tmp / "monolithic.csv"
+    row(f"monolithic rig (no FMI, δ = {h * 1e3:g} ms)",
+        fastest([REPO / "target/release/rig-reference", "--stop", stop, "--delta", h, "--csv", csv], 120, repeat), csv)
 
     for parallel in [False, True]:
-        fmu = tmp / f"container-{parallel}.fmu"
-        build = [str(container_venv), str(REPO / "tests/make_rig_container.py"), str(REPO / "fmu"), str(fmu)] + (["parallel"] if parallel else [])
-        subprocess.run(build, check=True, capture_output=True)
-        code = (f"from fmpy import simulate_fmu; simulate_fmu({str(fmu)!r}, stop_time={stop}, step_size={h}, "
-                f"output_interval=1e-3)")
-        wall, note, mem = python_job(venv, code, 120 if parallel else 300)
-        rows.append((f"fmpy C FMUContainer, parallelDoStep {'on' if parallel else 'off'}", wall, note, mem))
+        fmu = tmp / f"c-container-{parallel}.fmu"
+        subprocess.run([container_venv, REPO / "tests/make_rig_container.py", REPO / "fmu", fmu] + (["parallel"] if parallel else []),
+                       check=True, capture_output=True)
+        csv = tmp / f"c-container-{parallel}.csv"
+        result = fastest(python_simulation(venv, fmu, stop, h, csv, "cylinder.x"), 120, 1 if parallel else 3)
+        row(f"fmpy 0.3.27 C FMUContainer, parallelDoStep {'on' if parallel else 'off'}", result, csv)
 
-    ssp_stop = min(stop, 1.0)
-    code = f"from fmpy.ssp.simulation import simulate_ssp; simulate_ssp({str(REPO / 'fmu/rig.ssp')!r}, stop_time={ssp_stop}, step_size={h})"
-    wall, note, mem = python_job(venv, code, 300)
-    if wall is not None and ssp_stop < stop:
-        wall *= stop / ssp_stop
-        note = f"ran {ssp_stop:g} s, scaled to {stop:g} s"
-    rows.append(("fmpy.ssp.simulate_ssp", wall, note, mem))
+    for parallel in [False, True]:
+        fmu = tmp / f"rust-container-{parallel}.fmu"
+        subprocess.run([venv, BENCH / "make_rust_container.py", REPO / "fmu", fmu, str(h), "--fix-types"]
+                       + (["parallel"] if parallel else []), check=True, capture_output=True)
+        csv = tmp / f"rust-container-{parallel}.csv"
+        # Its outputs come one value reference late: "cylinder_p_a" holds x.
+        result = fastest(python_simulation(venv, fmu, stop, h, csv, "cylinder_p_a"), 120, 3)
+        row(f"fmpy 0.3.32 Rust container_fmu, parallelDoStep {'on' if parallel else 'off'}", result, csv,
+            "patched: connection types Float64; outputs read one value reference late")
 
-    print(f"rig, {stop:g} s at h = {h * 1e3:g} ms, results every 1 ms; machine: {subprocess.run(['uname', '-srm'], capture_output=True, text=True).stdout.strip()}, {subprocess.run(['nproc'], capture_output=True, text=True).stdout.strip()} cores")
-    print(f"| tool | wall [s] | real-time factor | wall / master's | peak memory [MiB] | note |")
-    print("|---|---|---|---|---|---|")
-    for name, wall, note, mem in rows:
+    for mt in [False, True]:
+        built = subprocess.run([fmt_venv, BENCH / "make_fmt_container.py", REPO / "fmu", tmp / "fmt", str(h)]
+                               + (["mt"] if mt else []), capture_output=True, text=True)
+        if built.returncode != 0:
+            rows.append((f"fmu-manipulation-toolbox container{', -mt' if mt else ''}", None, None, None,
+                         "build failed: " + (built.stderr.strip().splitlines() or ["?"])[-1][:120]))
+            continue
+        csv = tmp / f"fmt-{mt}.csv"
+        result = fastest(python_simulation(venv, built.stdout.strip(), stop, h, csv, "cylinder_x"), 120, 3)
+        row(f"fmu-manipulation-toolbox 2.0 container{', -mt' if mt else ''}", result, csv,
+            "its initialization leaves the loop unsolved: start transient differs")
+
+    # The pure-Python masters run 1 s, scaled to the full span.
+    short = min(stop, 1.0)
+    csv = tmp / "fmpy-ssp.csv"
+    code = ("import numpy as np; from fmpy.ssp.simulation import simulate_ssp; "
+            f"r = simulate_ssp({str(REPO / 'fmu/rig.ssp')!r}, stop_time={short}, step_size={h}); "
+            f"np.savetxt({str(csv)!r}, np.c_[r['time'], r['cylinder.x']], delimiter=',', header='time,cylinder.x', comments='')")
+    wall, failure, mem = timed([venv, "-c", code], 300)
+    row("fmpy 0.3.32 fmpy.ssp.simulate_ssp", (wall and wall * stop / short, failure, mem), csv,
+        f"ran {short:g} s, scaled to {stop:g} s" if short < stop else "")
+    csv = tmp / "cofmupy.csv"
+    wall, failure, mem = timed([cofmupy_venv, BENCH / "cofmupy_rig.py", REPO / "fmu", short, h, csv], 600)
+    row("CoFmuPy 1.0.0 (Jacobi)", (wall and wall * stop / short, failure, mem), csv,
+        (f"ran {short:g} s, scaled to {stop:g} s; " if short < stop else "") + "records every step; start transient differs")
+
+    machine = subprocess.run(["uname", "-srm"], capture_output=True, text=True).stdout.strip()
+    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), "?")
+    print()
+    print(f"The rig, {stop:g} s at h = {h * 1e3:g} ms, results every 1 ms; {machine}, {os.cpu_count()} cores ({cpu}).")
+    print("Wall time of the whole process, fastest of the runs; error: largest |x − x_ref| against the monolithic rig at δ = 10 µs.")
+    print()
+    print("| tool | wall [s] | real-time factor | wall / master's | peak memory [MiB] | max position error [mm] | note |")
+    print("|---|---|---|---|---|---|---|")
+    master_wall = rows[0][1]
+    for name, wall, mem, error, note in rows:
         if wall is None:
-            print(f"| {name} | — | — | — | — | {note} |")
-        else:
-            ratio = f"{wall / master_wall:.2f}" if master_wall else "—"
-            print(f"| {name} | {wall:.3f} | {stop / wall:.1f} | {ratio} | {mem:.0f} | {note} |")
+            print(f"| {name} | — | — | — | — | — | {note} |")
+            continue
+        ratio = f"{wall / master_wall:.2f}" if master_wall else "—"
+        err = f"{error:.3f}" if error is not None else "—"
+        print(f"| {name} | {wall:.3f} | {stop / wall:.0f} | {ratio} | {mem:.0f} | {err} | {note} |")
+
+    if args.callgrind:
+        total, stepping, fmi, writer = callgrind_overhead(tmp, h)
+        print()
+        print(f"callgrind, 1 s of rig time: {total:,} instructions. Stepping loop {stepping / total:.1%} of them, "
+              f"of which outside FMI calls (doStep, get/set) {(stepping - fmi) / stepping:.1%}; "
+              f"start-up and initialization {(total - stepping - writer) / total:.1%}; "
+              f"result writer thread {writer / total:.1%} (runs alongside the loop).")
 
 
 if __name__ == "__main__":
