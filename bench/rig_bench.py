@@ -74,11 +74,13 @@ def positions(csv, column="cylinder.x"):
     return data["time"], data[column]
 
 
-def error_mm(csv, reference, column="cylinder.x"):
+def errors_mm(csv, reference, column="cylinder.x"):
+    """Largest piston position error over the run, and after the first 0.5 s."""
     t, x = positions(csv, column)
     rt, rx = reference
     keep = t <= rt[-1] + 1e-9
-    return float(np.max(np.abs(x[keep] - np.interp(t[keep], rt, rx)))) * 1e3
+    error = np.abs(x[keep] - np.interp(t[keep], rt, rx)) * 1e3
+    return float(error.max()), float(error[t[keep] >= 0.5].max())
 
 
 def python_simulation(python, fmu, stop, h, out, column):
@@ -106,7 +108,8 @@ def callgrind_overhead(tmp, h):
     total = int(re.search(r"([\d,]+) \([ \d.]+%\)\s+PROGRAM TOTALS", text).group(1).replace(",", ""))
     stepping = inclusive["master::system::System::run"]
     fmi = sum(v for k, v in inclusive.items() if re.fullmatch(r"fmi2(DoStep|[GS]et(Real|Integer|Boolean))", k))
-    writer = max((v for k, v in inclusive.items() if k.startswith("master::run::RowWriter::start::")), default=0)
+    # A serial run spawns one thread: the result writer.
+    writer = max((v for k, v in inclusive.items() if k.endswith("Thread>::new::thread_start")), default=0)
     return total, stepping, fmi, writer
 
 
@@ -131,7 +134,7 @@ def main():
 
     def row(name, result, csv=None, note="", column="cylinder.x"):
         wall, failure, mem = result
-        error = error_mm(csv, reference, column) if wall is not None and csv else None
+        error = errors_mm(csv, reference, column) if wall is not None and csv else None
         rows.append((name, wall, mem, error, failure or note))
         print(f"  {name}: {wall if wall is None else round(wall, 3)} s {failure or note}", flush=True)
 
@@ -197,17 +200,18 @@ def main():
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), "?")
     print()
     print(f"The rig, {stop:g} s at h = {h * 1e3:g} ms, results every 1 ms; {machine}, {os.cpu_count()} cores ({cpu}).")
-    print("Wall time of the whole process, fastest of the runs; error: largest |x − x_ref| against the monolithic rig at δ = 10 µs.")
+    print("Wall time of the whole process, fastest of the runs; error: largest |x − x_ref| [mm] against the monolithic")
+    print("rig at δ = 10 µs, over the run and after the first 0.5 s.")
     print()
-    print("| tool | wall [s] | real-time factor | wall / master's | peak memory [MiB] | max position error [mm] | note |")
-    print("|---|---|---|---|---|---|---|")
+    print("| tool | wall [s] | real-time factor | wall / master's | peak memory [MiB] | error [mm] | error after 0.5 s [mm] | note |")
+    print("|---|---|---|---|---|---|---|---|")
     master_wall = rows[0][1]
     for name, wall, mem, error, note in rows:
         if wall is None:
-            print(f"| {name} | — | — | — | — | — | {note} |")
+            print(f"| {name} | — | — | — | — | — | — | {note} |")
             continue
         ratio = f"{wall / master_wall:.2f}" if master_wall else "—"
-        err = f"{error:.3f}" if error is not None else "—"
+        err = f"{error[0]:.3f} | {error[1]:.3f}" if error is not None else "— | —"
         print(f"| {name} | {wall:.3f} | {stop / wall:.0f} | {ratio} | {mem:.0f} | {err} | {note} |")
 
     if args.callgrind:

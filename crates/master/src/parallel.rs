@@ -4,8 +4,9 @@
 //! 2.0 lets different instances be called from different threads, one
 //! thread per instance at a time, which is what this keeps.
 //!
-//! The first steps run on the calling thread and are timed; the instances
-//! are then spread over the threads by that cost (longest first). Threads
+//! The first steps run on the calling thread and are timed (after a few
+//! untimed ones); the instances are then spread over the threads by their
+//! fastest step (longest first). Threads
 //! wait for a step by spinning, then yielding: waking a sleeping thread
 //! costs more than a doStep of a few µs.
 
@@ -17,8 +18,10 @@ use std::time::Instant;
 use crate::instance::{CallError, Step};
 use crate::system::Component;
 
-/// Steps timed on the calling thread before the work is spread.
-const CALIBRATION_STEPS: u32 = 50;
+/// Steps run on the calling thread before the work is spread: the first
+/// ones untimed (an FMU's first step may set itself up), then timed ones.
+const WARM_UP_STEPS: u32 = 10;
+const CALIBRATION_STEPS: u32 = 60;
 const QUIT: u64 = u64::MAX;
 
 /// The components, shared with the workers.
@@ -92,7 +95,7 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
                 })
             })
             .collect();
-        Team { board, threads, calibrated: 0, cost: vec![0.0; board.components.0.len()], workers }
+        Team { board, threads, calibrated: 0, cost: vec![f64::INFINITY; board.components.0.len()], workers }
     }
 
     /// The shared state of a team over these components.
@@ -116,7 +119,10 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
             for (c, component) in components.iter().enumerate() {
                 let began = Instant::now();
                 let result = component.instance.do_step(t, h);
-                self.cost[c] += began.elapsed().as_secs_f64();
+                if self.calibrated >= WARM_UP_STEPS {
+                    // The fastest step: a preempted one says nothing of the cost.
+                    self.cost[c] = self.cost[c].min(began.elapsed().as_secs_f64());
+                }
                 each(c, result)?;
             }
             self.calibrated += 1;

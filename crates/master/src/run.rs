@@ -91,7 +91,7 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
     csv.write_record(&header).map_err(|e| Error::new(e.to_string()))?;
     // The header may need quoting; numbers never do, so rows go straight to the file.
     let out = csv.into_inner().map_err(|e| Error::new(format!("cannot write {}: {e}", options.output.display())))?;
-    let mut rows = RowWriter::start(out, columns.len() + 1);
+    let mut rows = RowWriter::start(out, columns.len() + 1, options.threads <= 1);
 
     let began = Instant::now();
     let bar = indicatif::ProgressBar::hidden();
@@ -142,40 +142,57 @@ pub fn run(options: &Options) -> Result<Summary, Error> {
     Ok(Summary { simulated, wall, steps: done, instances: system.components.len(), ended })
 }
 
-/// Result rows formatted and written on a thread of their own, so that the
-/// stepping loop only copies numbers. Rows travel in blocks whose buffers
-/// come back to be reused: no allocation per row once a few are in use.
+/// Result rows, formatted (ryu: shortest round-trip text) and written in
+/// blocks. Serially stepped runs hand the blocks to a thread of their own,
+/// so that the stepping loop only copies numbers; the buffers come back to
+/// be reused, so there is no allocation per row. Parallel runs write on the
+/// stepping thread: a third busy thread on two cores costs more than it saves.
 struct RowWriter {
     width: usize,
     block: Vec<f64>,
-    full: Option<std::sync::mpsc::SyncSender<Vec<f64>>>,
-    spare: std::sync::mpsc::Receiver<Vec<f64>>,
-    writer: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+    sink: Sink,
+}
+
+enum Sink {
+    Thread {
+        full: Option<std::sync::mpsc::SyncSender<Vec<f64>>>,
+        spare: std::sync::mpsc::Receiver<Vec<f64>>,
+        writer: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+    },
+    Inline {
+        out: Box<dyn Write + Send>,
+        number: ryu::Buffer,
+        failed: Option<std::io::Error>,
+    },
+}
+
+fn write_rows(out: &mut impl Write, number: &mut ryu::Buffer, block: &[f64], width: usize) -> std::io::Result<()> {
+    for row in block.chunks(width) {
+        for (k, v) in row.iter().enumerate() {
+            out.write_all(number.format(*v).as_bytes())?;
+            out.write_all(if k + 1 == width { b"\n" } else { b"," })?;
+        }
+    }
+    Ok(())
 }
 
 impl RowWriter {
     const ROWS_PER_BLOCK: usize = 256;
     const BLOCKS: usize = 4;
 
-    fn start(mut out: impl Write + Send + 'static, width: usize) -> Self {
+    fn start(mut out: impl Write + Send + 'static, width: usize, own_thread: bool) -> Self {
+        let block = Vec::with_capacity(width * Self::ROWS_PER_BLOCK);
+        if !own_thread {
+            return RowWriter { width, block, sink: Sink::Inline { out: Box::new(out), number: ryu::Buffer::new(), failed: None } };
+        }
         let (full, blocks) = std::sync::mpsc::sync_channel::<Vec<f64>>(Self::BLOCKS);
         let (give_back, spare) = std::sync::mpsc::sync_channel(Self::BLOCKS);
         let writer = std::thread::spawn(move || {
             let mut number = ryu::Buffer::new();
             let mut failed = None;
             for mut block in blocks {
-                for row in block.chunks(width) {
-                    if failed.is_some() {
-                        break;
-                    }
-                    for (k, v) in row.iter().enumerate() {
-                        let separator: &[u8] = if k + 1 == width { b"\n" } else { b"," };
-                        // Shortest round-trip text.
-                        if let Err(e) = out.write_all(number.format(*v).as_bytes()).and_then(|()| out.write_all(separator)) {
-                            failed = Some(e);
-                            break;
-                        }
-                    }
+                if failed.is_none() {
+                    failed = write_rows(&mut out, &mut number, &block, width).err();
                 }
                 block.clear();
                 let _ = give_back.try_send(block);
@@ -185,7 +202,7 @@ impl RowWriter {
                 None => out.flush(),
             }
         });
-        RowWriter { width, block: Vec::with_capacity(width * Self::ROWS_PER_BLOCK), full: Some(full), spare, writer: Some(writer) }
+        RowWriter { width, block, sink: Sink::Thread { full: Some(full), spare, writer: Some(writer) } }
     }
 
     fn push(&mut self, t: f64, row: &[f64]) {
@@ -193,23 +210,44 @@ impl RowWriter {
         self.block.push(t);
         self.block.extend_from_slice(row);
         if self.block.len() >= self.width * Self::ROWS_PER_BLOCK {
-            let next = self.spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.width * Self::ROWS_PER_BLOCK));
-            let block = std::mem::replace(&mut self.block, next);
-            if let Some(full) = &self.full {
-                let _ = full.send(block);
+            self.flush_block();
+        }
+    }
+
+    fn flush_block(&mut self) {
+        match &mut self.sink {
+            Sink::Thread { full, spare, .. } => {
+                let next = spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.width * Self::ROWS_PER_BLOCK));
+                let block = std::mem::replace(&mut self.block, next);
+                if let Some(full) = full {
+                    let _ = full.send(block);
+                }
+            }
+            Sink::Inline { out, number, failed } => {
+                if failed.is_none() {
+                    *failed = write_rows(out, number, &self.block, self.width).err();
+                }
+                self.block.clear();
             }
         }
     }
 
     /// Writes what is left and waits for the file to be complete.
     fn finish(mut self) -> std::io::Result<()> {
-        if let Some(full) = self.full.take() {
-            let _ = full.send(std::mem::take(&mut self.block));
-        }
-        match self.writer.take().map(|w| w.join()) {
-            Some(Ok(result)) => result,
-            Some(Err(_)) => Err(std::io::Error::other("the results writer panicked")),
-            None => Ok(()),
+        self.flush_block();
+        match self.sink {
+            Sink::Thread { full, writer, .. } => {
+                drop(full);
+                match writer.map(|w| w.join()) {
+                    Some(Ok(result)) => result,
+                    Some(Err(_)) => Err(std::io::Error::other("the results writer panicked")),
+                    None => Ok(()),
+                }
+            }
+            Sink::Inline { mut out, failed, .. } => match failed {
+                Some(e) => Err(e),
+                None => out.flush(),
+            },
         }
     }
 }

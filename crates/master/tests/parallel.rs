@@ -1,5 +1,5 @@
 //! Parallel Jacobi stepping gives bitwise the serial results, on both rigs,
-//! past the calibration steps and through the thread hand-offs. Needs
+//! past the calibration steps (60) and through the thread hand-offs. Needs
 //! fmu/rig.ssp and fmu/rig-long.ssp (tests/run.sh builds them).
 
 use std::path::PathBuf;
