@@ -43,52 +43,33 @@ pub struct Distributed {
     coupling_mass: f64,
 }
 
-/// A delay of whole grid steps, stored at `offset`, read and written at
-/// the position of its clock.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Ring {
-    offset: usize,
-    clock: usize,
-}
-
-/// The slot that every ring of length `len` reads and then writes this
-/// step. Rings of equal length share one (a line has two or three lengths),
-/// and it is kept, not computed: a modulo per access costs.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Clock {
-    len: usize,
-    pos: usize,
-}
-
-impl Clock {
-    fn advance(&mut self) {
-        self.pos += 1;
-        if self.pos == self.len {
-            self.pos = 0;
-        }
-    }
-}
-
 /// The internal grid, fixed at the first step. Per-resistor quantities
 /// are stored as arrays (and per-term states term-major), so that each
 /// grid step is a few loops over the resistors that the compiler vectorizes.
+///
+/// The waves in flight are kept by the grid step that sent them: row
+/// `k & mask` holds what every junction sent at step k, leftward (columns
+/// 0..n, from junction j) then rightward (columns n..2n). An element of
+/// delay L steps delivers what was sent L steps ago; there are at least as
+/// many rows as the longest delay, and a power of two of them.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Grid {
     delta: f64,
-    clocks: Vec<Clock>,
-    out: [Ring; 2],
-    /// Interior element e: rightward (written by junction e), leftward.
-    right: Vec<Ring>,
-    left: Vec<Ring>,
+    resistors: usize,
     waves: Vec<f64>,
+    mask: usize,
+    /// Grid steps taken: the row written next is `taken & mask`.
+    taken: usize,
+    /// Delay in grid steps of interior element e (junction e to e + 1),
+    /// and of each end element.
+    interior: Vec<usize>,
+    end: usize,
     /// Per resistor, this grid step: arriving waves from the left and the
-    /// right, the node pressure, the change of flow, the departing waves.
+    /// right, the node pressure, the change of flow.
     c_left: Vec<f64>,
     c_right: Vec<f64>,
     node: Vec<f64>,
     flow_change: Vec<f64>,
-    to_left: Vec<f64>,
-    to_right: Vec<f64>,
     unsteady: Unsteady,
     thermal: Thermal,
 }
@@ -236,12 +217,15 @@ fn relax_branches(p: &mut [f64], source: &mut [f64], node: &[f64], e: f64, w: f6
 }
 
 impl Grid {
-    fn read(&self, ring: &Ring) -> f64 {
-        self.waves[ring.offset + self.clocks[ring.clock].pos]
+    /// Where the row sent `delay` grid steps ago begins.
+    fn row(&self, delay: usize) -> usize {
+        (self.taken.wrapping_sub(delay) & self.mask) * 2 * self.resistors
     }
 
-    fn write(waves: &mut [f64], clocks: &[Clock], ring: &Ring, value: f64) {
-        waves[ring.offset + clocks[ring.clock].pos] = value;
+    /// The waves arriving at ends a and b this grid step.
+    fn arrivals(&self) -> [f64; 2] {
+        let row = self.row(self.end);
+        [self.waves[row], self.waves[row + 2 * self.resistors - 1]]
     }
 
     /// One grid step of the resistors, with the waves entering the ends.
@@ -267,12 +251,14 @@ impl Grid {
     /// before the writes.
     #[inline(always)]
     fn step_portable(&mut self, entering: [f64; 2], zc: f64, resistance_times_p: f64) {
-        let n = self.c_left.len();
+        let n = self.resistors;
         self.c_left[0] = entering[0];
         self.c_right[n - 1] = entering[1];
         for e in 0..n - 1 {
-            self.c_left[e + 1] = self.read(&self.right[e]);
-            self.c_right[e] = self.read(&self.left[e]);
+            // Element e: rightward from junction e, leftward from junction e + 1.
+            let row = self.row(self.interior[e]);
+            self.c_left[e + 1] = self.waves[row + n + e];
+            self.c_right[e] = self.waves[row + e + 1];
         }
         // Node j at resistor j's left side, with its heat-transfer branches
         // (Y, J), then the resistor R_j + R_u with history H. Multiplied
@@ -282,7 +268,8 @@ impl Grid {
         let (c_left, c_right) = (&self.c_left[..n], &self.c_right[..n]);
         let (source, decayed, flow) = (&self.thermal.source[..n], &self.unsteady.decayed[..n], &mut self.unsteady.flow[..n]);
         let (node, flow_change) = (&mut self.node[..n], &mut self.flow_change[..n]);
-        let (to_left, to_right) = (&mut self.to_left[..n], &mut self.to_right[..n]);
+        let row = (self.taken & self.mask) * 2 * n;
+        let (to_left, to_right) = self.waves[row..row + 2 * n].split_at_mut(n);
         for j in 0..n {
             let (cl, cr) = (c_left[j], c_right[j]);
             let p = (0.5 * (cl + cr)).max(P_FLOOR);
@@ -298,14 +285,7 @@ impl Grid {
         }
         self.unsteady.update(&self.flow_change);
         self.thermal.update(&self.node);
-        let (waves, clocks) = (&mut self.waves, &self.clocks);
-        Grid::write(waves, clocks, &self.out[0], self.to_left[0]);
-        Grid::write(waves, clocks, &self.out[1], self.to_right[n - 1]);
-        for e in 0..n - 1 {
-            Grid::write(waves, clocks, &self.left[e], self.to_left[e + 1]);
-            Grid::write(waves, clocks, &self.right[e], self.to_right[e]);
-        }
-        self.clocks.iter_mut().for_each(Clock::advance);
+        self.taken = self.taken.wrapping_add(1);
     }
 }
 
@@ -375,38 +355,24 @@ impl Distributed {
         let interior_steps = if n > 1 { ((interior / delta).floor() as usize).max(n - 1) } else { 0 };
         let lag = (total - delta * (d_end_steps + interior_steps) as f64).max(0.0);
 
-        let (mut waves, mut clocks) = (Vec::new(), Vec::<Clock>::new());
-        let mut ring = |len: usize| {
-            let clock = clocks.iter().position(|c| c.len == len).unwrap_or_else(|| {
-                clocks.push(Clock { len, pos: 0 });
-                clocks.len() - 1
-            });
-            let r = Ring { offset: waves.len(), clock };
-            waves.resize(waves.len() + len, self.p0);
-            r
-        };
-        let out = [ring(d_end_steps), ring(d_end_steps)];
-        let (mut right, mut left) = (Vec::new(), Vec::new());
-        for e in 0..n.saturating_sub(1) {
-            // Spread the interior steps as evenly as whole steps allow.
-            let len = (interior_steps * (e + 1)) / (n - 1) - (interior_steps * e) / (n - 1);
-            right.push(ring(len));
-            left.push(ring(len));
-        }
+        // Spread the interior steps over the elements as evenly as whole steps allow.
+        let interior: Vec<usize> = (0..n.saturating_sub(1))
+            .map(|e| (interior_steps * (e + 1)) / (n - 1) - (interior_steps * e) / (n - 1))
+            .collect();
+        let rows = interior.iter().copied().chain([d_end_steps]).max().unwrap_or(1).next_power_of_two();
         self.ends = EndHistories::new(t, h, self.p0, lag, lag + comp);
         self.grid = Some(Grid {
             delta,
-            clocks,
-            out,
-            right,
-            left,
-            waves,
+            resistors: n,
+            waves: vec![self.p0; rows * 2 * n],
+            mask: rows - 1,
+            taken: 0,
+            interior,
+            end: d_end_steps,
             c_left: vec![0.0; n],
             c_right: vec![0.0; n],
             node: vec![0.0; n],
             flow_change: vec![0.0; n],
-            to_left: vec![0.0; n],
-            to_right: vec![0.0; n],
             unsteady: if self.params.friction == Friction::FrequencyDependent {
                 Unsteady::new(&self.params, self.p0, n, delta)
             } else {
@@ -429,7 +395,7 @@ impl Distributed {
         let weight = delta / (2.0 * zc);
         for i in 1..=n_sub {
             let s = t + i as f64 * delta;
-            let arrivals = [grid.read(&grid.out[0]), grid.read(&grid.out[1])];
+            let arrivals = grid.arrivals();
             grid.step([self.ends.entering(0, s), self.ends.entering(1, s)], zc, self.resistance_times_p);
             let absorbed = weight * ((grid.c_left[0] - arrivals[0]) + (grid.c_right[n - 1] - arrivals[1]));
             self.coupling_mass -= absorbed;
@@ -443,8 +409,20 @@ impl Distributed {
         match &self.grid {
             None => 0.0,
             Some(g) => {
-                let waves = g.waves.iter().map(|w| w - self.p0).sum::<f64>() * g.delta / (2.0 * self.zc);
-                waves + g.thermal.mass(self.p0)
+                // In flight: what each column sent over its element's last L steps.
+                let n = g.resistors;
+                let delay = |column: usize| match column {
+                    c if c == 0 || c == 2 * n - 1 => g.end,
+                    c if c < n => g.interior[c - 1],
+                    c => g.interior[c - n],
+                };
+                let mut sum = 0.0;
+                for column in 0..2 * n {
+                    for back in 1..=delay(column) {
+                        sum += g.waves[g.row(back) + column] - self.p0;
+                    }
+                }
+                sum * g.delta / (2.0 * self.zc) + g.thermal.mass(self.p0)
             }
         }
     }
