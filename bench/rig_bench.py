@@ -83,11 +83,12 @@ def errors_mm(csv, reference, column="cylinder.x"):
     return float(error.max()), float(error[t[keep] >= 0.5].max())
 
 
-def python_simulation(python, fmu, stop, h, out, column):
-    """Code that runs an FMU in fmpy.simulate_fmu and saves time and piston position."""
+def python_simulation(python, fmu, stop, interval, out, column):
+    """Code that runs an FMU in fmpy.simulate_fmu and saves time and piston position.
+    For a Co-Simulation FMU fmpy's communication step is the output interval."""
     return [str(python), "-c",
             "import numpy as np; from fmpy import simulate_fmu; "
-            f"r = simulate_fmu({str(fmu)!r}, stop_time={stop}, step_size={h}, output_interval=1e-3); "
+            f"r = simulate_fmu({str(fmu)!r}, stop_time={stop}, output_interval={interval}); "
             f"np.savetxt({str(out)!r}, np.c_[r['time'], r[{column!r}]], delimiter=',', header='time,cylinder.x', comments='')"]
 
 
@@ -157,16 +158,20 @@ def main():
         subprocess.run([container_venv, REPO / "tests/make_rig_container.py", REPO / "fmu", fmu] + (["parallel"] if parallel else []),
                        check=True, capture_output=True)
         csv = tmp / f"c-container-{parallel}.csv"
+        # It steps its FMUs at fmpy's communication step, so that is h, and
+        # fmpy records every step.
         result = fastest(python_simulation(venv, fmu, stop, h, csv, "cylinder.x"), 120, 1 if parallel else 3)
-        row(f"fmpy 0.3.27 C FMUContainer, parallelDoStep {'on' if parallel else 'off'}", result, csv)
+        row(f"fmpy 0.3.27 C FMUContainer, parallelDoStep {'on' if parallel else 'off'}", result, csv,
+            "results every step (its step is fmpy's output interval)")
 
     for parallel in [False, True]:
         fmu = tmp / f"rust-container-{parallel}.fmu"
         subprocess.run([venv, BENCH / "make_rust_container.py", REPO / "fmu", fmu, str(h), "--fix-types"]
                        + (["parallel"] if parallel else []), check=True, capture_output=True)
         csv = tmp / f"rust-container-{parallel}.csv"
-        # Its outputs come one value reference late: "cylinder_p_a" holds x.
-        result = fastest(python_simulation(venv, fmu, stop, h, csv, "cylinder_p_a"), 120, 3)
+        # Steps its FMUs at its fixed internal step h. Its outputs come one
+        # value reference late: "cylinder_p_a" holds x.
+        result = fastest(python_simulation(venv, fmu, stop, 1e-3, csv, "cylinder_p_a"), 120, 3)
         row(f"fmpy 0.3.32 Rust container_fmu, parallelDoStep {'on' if parallel else 'off'}", result, csv,
             "patched: connection types Float64; outputs read one value reference late")
 
@@ -178,7 +183,7 @@ def main():
                          "build failed: " + (built.stderr.strip().splitlines() or ["?"])[-1][:120]))
             continue
         csv = tmp / f"fmt-{mt}.csv"
-        result = fastest(python_simulation(venv, built.stdout.strip(), stop, h, csv, "cylinder_x"), 120, 3)
+        result = fastest(python_simulation(venv, built.stdout.strip(), stop, 1e-3, csv, "cylinder_x"), 120, 3)
         row(f"fmu-manipulation-toolbox 2.0 container{', -mt' if mt else ''}", result, csv,
             "its initialization leaves the loop unsolved: start transient differs")
 

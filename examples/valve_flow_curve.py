@@ -27,7 +27,8 @@ def sweep(fmu, current, step=1e-3, settle=0.1, duration=1.0):
     rows = np.zeros(3, dtype=[("time", float), ("i", float), ("c", float), ("Zc", float)])
     rows["time"], rows["i"], rows["Zc"] = t, current, 1.0
     rows["c"] = [P_ATM, P_ATM, P_SUPPLY]
-    result = simulate_fmu(fmu, stop_time=settle + duration, step_size=step, input=rows,
+    # fmpy steps a Co-Simulation FMU at the output interval.
+    result = simulate_fmu(fmu, stop_time=settle + duration, output_interval=step, input=rows,
                           output=["p", "mdot", "x_spool"])
     return result[result["time"] > settle + step]
 
