@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# Creates the pinned Python environments the tests and examples use:
+# Creates pinned Python environments. With no arguments, the ones the tests
+# and examples use:
 #   .venv            fmpy 0.3.32 and the test tools (tests/requirements.txt);
 #   .venv-container  fmpy 0.3.27, whose C FMUContainer builds an FMU that
 #                    nobody here wrote (tests/requirements-container.txt).
+# Otherwise pairs of VENV REQUIREMENTS, both relative to the repository.
 # Does nothing for an environment that is current.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 
 setup() {
-    local venv="$repo/$1" requirements="$repo/tests/$2"
+    local venv="$repo/$1" requirements="$repo/$2"
     local stamp="$venv/.requirements.sha256"
     local wanted
     wanted="$(sha256sum "$requirements" | cut -d' ' -f1)"
@@ -21,5 +23,10 @@ setup() {
     echo "$wanted" > "$stamp"
 }
 
-setup .venv requirements.txt
-setup .venv-container requirements-container.txt
+if [ $# -eq 0 ]; then
+    set -- .venv tests/requirements.txt .venv-container tests/requirements-container.txt
+fi
+while [ $# -ge 2 ]; do
+    setup "$1" "$2"
+    shift 2
+done
