@@ -4,24 +4,28 @@
 //! 2.0 lets different instances be called from different threads, one
 //! thread per instance at a time, which is what this keeps.
 //!
-//! The first steps run on the calling thread and are timed (after a few
-//! untimed ones); the instances are then spread over the threads by their
-//! fastest step (longest first). Threads
+//! Now and then a few steps run on the calling thread and are timed; the
+//! instances are then spread over the threads by their median step, longest
+//! first. That happens early (after a few untimed steps, since an FMU's
+//! first step may set itself up) and again every few thousand steps, as an
+//! instance's cost changes with its state (a closed valve needs no solve). Threads
 //! wait for a step by spinning, then yielding: waking a sleeping thread
 //! costs more than a doStep of a few µs.
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Mutex, OnceLock};
+use std::sync::Mutex;
 use std::thread::{Scope, ScopedJoinHandle};
 use std::time::Instant;
 
 use crate::instance::{CallError, Step};
 use crate::system::Component;
 
-/// Steps run on the calling thread before the work is spread: the first
-/// ones untimed (an FMU's first step may set itself up), then timed ones.
-const WARM_UP_STEPS: u32 = 10;
-const CALIBRATION_STEPS: u32 = 60;
+/// Untimed steps, then the first timed window; later windows of
+/// `WINDOW` steps start every `PERIOD` steps.
+const WARM_UP_STEPS: u64 = 10;
+const FIRST_WINDOW_END: u64 = 40;
+const WINDOW: u64 = 16;
+const PERIOD: u64 = 4096;
 const QUIT: u64 = u64::MAX;
 
 /// The components, shared with the workers.
@@ -42,16 +46,22 @@ pub struct Board<'a> {
     step: AtomicU64,
     /// Workers that finished the current step.
     done: AtomicUsize,
-    /// Group k runs on thread k; group 0 on the calling thread.
-    groups: OnceLock<Vec<Vec<usize>>>,
+    /// Group k runs on thread k; group 0 on the calling thread. Each is
+    /// locked only by its thread, and changed only between parallel steps.
+    groups: Vec<Mutex<Vec<usize>>>,
     results: Vec<Mutex<Result<Step, CallError>>>,
 }
 
 pub struct Team<'scope, 'a> {
     board: &'scope Board<'a>,
     threads: usize,
-    calibrated: u32,
+    steps: u64,
+    /// Per instance: its step times in this window, and their median.
+    samples: Vec<Vec<f64>>,
     cost: Vec<f64>,
+    order: Vec<usize>,
+    load: Vec<f64>,
+    thread_of: Vec<usize>,
     workers: Vec<ScopedJoinHandle<'scope, ()>>,
 }
 
@@ -86,7 +96,7 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
                         }
                         seen = epoch;
                         let (t, h) = (f64::from_bits(board.time.load(Ordering::Relaxed)), f64::from_bits(board.step.load(Ordering::Relaxed)));
-                        for &c in &board.groups.get().expect("groups are set before a parallel step")[w] {
+                        for &c in board.groups[w].lock().unwrap_or_else(|e| e.into_inner()).iter() {
                             let result = board.components.0[c].instance.do_step(t, h);
                             *board.results[c].lock().unwrap_or_else(|e| e.into_inner()) = result;
                         }
@@ -95,7 +105,18 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
                 })
             })
             .collect();
-        Team { board, threads, calibrated: 0, cost: vec![f64::INFINITY; board.components.0.len()], workers }
+        let n = board.components.0.len();
+        Team {
+            board,
+            threads,
+            steps: 0,
+            samples: vec![Vec::with_capacity(FIRST_WINDOW_END as usize); n],
+            cost: vec![0.0; n],
+            order: Vec::with_capacity(n),
+            load: vec![0.0; threads],
+            thread_of: vec![0; n],
+            workers,
+        }
     }
 
     /// The shared state of a team over these components.
@@ -106,7 +127,7 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
             time: AtomicU64::new(0),
             step: AtomicU64::new(0),
             done: AtomicUsize::new(0),
-            groups: OnceLock::new(),
+            groups: components.iter().map(|_| Mutex::new(Vec::with_capacity(components.len()))).collect(),
             results: components.iter().map(|_| Mutex::new(Ok(Step::Done))).collect(),
         }
     }
@@ -115,19 +136,20 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
     pub fn step(&mut self, t: f64, h: f64, mut each: impl FnMut(usize, Result<Step, CallError>) -> Result<(), CallError>) -> Result<(), CallError> {
         let board = self.board;
         let components = board.components.0;
-        if self.calibrated < CALIBRATION_STEPS || self.threads == 1 {
+        let k = self.steps;
+        self.steps += 1;
+        let timed = (WARM_UP_STEPS..FIRST_WINDOW_END).contains(&k) || (k >= PERIOD && k % PERIOD < WINDOW);
+        if k < FIRST_WINDOW_END || timed || self.threads == 1 {
             for (c, component) in components.iter().enumerate() {
                 let began = Instant::now();
                 let result = component.instance.do_step(t, h);
-                if self.calibrated >= WARM_UP_STEPS {
-                    // The fastest step: a preempted one says nothing of the cost.
-                    self.cost[c] = self.cost[c].min(began.elapsed().as_secs_f64());
+                if timed {
+                    self.samples[c].push(began.elapsed().as_secs_f64());
                 }
                 each(c, result)?;
             }
-            self.calibrated += 1;
-            if self.calibrated == CALIBRATION_STEPS {
-                let _ = board.groups.set(self.spread());
+            if k + 1 == FIRST_WINDOW_END || (k >= PERIOD && k % PERIOD == WINDOW - 1) {
+                self.spread();
             }
             return Ok(());
         }
@@ -136,8 +158,7 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
         board.done.store(0, Ordering::Relaxed);
         let next = board.epoch.load(Ordering::Relaxed) + 1;
         board.epoch.store(next, Ordering::Release);
-        let groups = board.groups.get().expect("set after calibration");
-        for &c in &groups[0] {
+        for &c in board.groups[0].lock().unwrap_or_else(|e| e.into_inner()).iter() {
             *board.results[c].lock().unwrap_or_else(|e| e.into_inner()) = components[c].instance.do_step(t, h);
         }
         let workers = self.threads - 1;
@@ -149,22 +170,30 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
         Ok(())
     }
 
-    /// Longest processing time first: each instance, costliest first, to
-    /// the thread with the least work so far.
-    fn spread(&self) -> Vec<Vec<usize>> {
-        let mut order: Vec<usize> = (0..self.cost.len()).collect();
-        order.sort_by(|&a, &b| self.cost[b].total_cmp(&self.cost[a]));
-        let mut groups = vec![Vec::new(); self.threads];
-        let mut load = vec![0.0f64; self.threads];
-        for c in order {
-            let k = (0..self.threads).min_by(|&a, &b| load[a].total_cmp(&load[b])).unwrap();
-            load[k] += self.cost[c];
-            groups[k].push(c);
+    /// Longest processing time first: each instance, costliest by its
+    /// median timed step (a preempted step says nothing), to the thread
+    /// with the least work so far. Reuses every buffer: no allocation.
+    fn spread(&mut self) {
+        for (cost, samples) in self.cost.iter_mut().zip(&mut self.samples) {
+            let middle = samples.len() / 2;
+            *cost = if samples.is_empty() { 0.0 } else { *samples.select_nth_unstable_by(middle, f64::total_cmp).1 };
+            samples.clear();
         }
-        for g in &mut groups {
-            g.sort_unstable();
+        self.order.clear();
+        self.order.extend(0..self.cost.len());
+        let cost = &self.cost;
+        self.order.sort_unstable_by(|&a, &b| cost[b].total_cmp(&cost[a]).then(a.cmp(&b)));
+        self.load.iter_mut().for_each(|l| *l = 0.0);
+        for &c in &self.order {
+            let k = (0..self.threads).min_by(|&a, &b| self.load[a].total_cmp(&self.load[b])).unwrap();
+            self.load[k] += cost[c];
+            self.thread_of[c] = k;
         }
-        groups
+        for (k, group) in self.board.groups[..self.threads].iter().enumerate() {
+            let mut group = group.lock().unwrap_or_else(|e| e.into_inner());
+            group.clear();
+            group.extend((0..cost.len()).filter(|&c| self.thread_of[c] == k));
+        }
     }
 }
 

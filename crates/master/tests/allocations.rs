@@ -131,7 +131,8 @@ fn the_masters_step_loop_does_not_allocate() {
         system.set_threads(threads);
         let mut row = Vec::with_capacity(system.columns().len());
         let (mut k, mut before, mut after) = (0, 0, 0);
-        let ended = system.run(0.0, H, 0.5, scheme, &[], None, |_, sys| {
+        // Past step 4096, where parallel stepping spreads the instances anew.
+        let ended = system.run(0.0, H, 1.0, scheme, &[], None, |_, sys| {
             // Sample the results every step, as `master run` does by default.
             sys.sample(&mut row)?;
             k += 1;

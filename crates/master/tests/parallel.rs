@@ -1,6 +1,7 @@
 //! Parallel Jacobi stepping gives bitwise the serial results, on both rigs,
-//! past the calibration steps (60) and through the thread hand-offs. Needs
-//! fmu/rig.ssp and fmu/rig-long.ssp (tests/run.sh builds them).
+//! through the timed windows (the first, and the one at step 4096 that
+//! spreads the instances anew) and the thread hand-offs. Needs fmu/rig.ssp
+//! and fmu/rig-long.ssp (tests/run.sh builds them).
 
 use std::path::PathBuf;
 
@@ -13,7 +14,7 @@ fn rows(ssp: &str, threads: usize) -> Vec<Vec<u64>> {
     system.set_threads(threads);
     let mut rows = Vec::new();
     let mut row = Vec::new();
-    let ended = system.run(0.0, 2e-4, 0.4, Scheme::Jacobi, &[], None, |t, sys| {
+    let ended = system.run(0.0, 2e-4, 1.0, Scheme::Jacobi, &[], None, |t, sys| {
         sys.sample(&mut row)?;
         rows.push(std::iter::once(t).chain(row.iter().copied()).map(f64::to_bits).collect());
         Ok(())
@@ -26,7 +27,7 @@ fn rows(ssp: &str, threads: usize) -> Vec<Vec<u64>> {
 fn parallel_stepping_is_bitwise_serial() {
     for ssp in ["rig.ssp", "rig-long.ssp"] {
         let serial = rows(ssp, 1);
-        assert_eq!(serial.len(), 2001);
+        assert_eq!(serial.len(), 5001);
         for threads in [2, 3, 6] {
             let parallel = rows(ssp, threads);
             let first = serial.iter().zip(&parallel).position(|(a, b)| a != b);
