@@ -5,12 +5,12 @@
 //! thread per instance at a time, which is what this keeps.
 //!
 //! Now and then a few steps run on the calling thread and are timed; the
-//! instances are then spread over the threads by their median step, longest
-//! first. That happens early (after a few untimed steps, since an FMU's
-//! first step may set itself up) and again every few thousand steps, as an
-//! instance's cost changes with its state (a closed valve needs no solve). Threads
-//! wait for a step by spinning, then yielding: waking a sleeping thread
-//! costs more than a doStep of a few µs.
+//! instances are then spread over the threads by their median step,
+//! longest first. That happens early (after a few untimed steps, since an
+//! FMU's first step may set itself up) and again every few thousand steps,
+//! as an instance's cost changes with its state (a closed valve needs no
+//! solve). Threads wait for a step by spinning, then yielding: waking a
+//! sleeping thread costs more than a doStep of a few µs.
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
