@@ -299,8 +299,13 @@ def test_the_long_rig_applies_its_bindings(tmp_path):
 
 def test_the_thesis_experiment_writes_its_report(tmp_path):
     out = tmp_path / "thesis"
-    result = master("experiment", "thesis", "--out", out, "--systems", REPO / "fmu")
+    result = master("experiment", "thesis", "--out", out, "--systems", REPO / "fmu", "--jobs", 2)
     assert "18 cases" in result.stdout
+    # Runs in parallel give what one at a time gives.
+    serial = tmp_path / "serial"
+    master("experiment", "thesis", "--out", serial, "--systems", REPO / "fmu", "--jobs", 1)
+    for name in ["summary.csv", "summary.md"]:
+        assert (out / name).read_text() == (serial / name).read_text(), name
     for name in ["summary.csv", "summary.md", "tracking.png", "errors.png", "efficiency.png"]:
         assert (out / name).stat().st_size > 500, name
     with open(out / "summary.csv") as f:

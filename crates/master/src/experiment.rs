@@ -148,28 +148,74 @@ pub fn run_case(systems: &Path, tube: (&str, f64), controller: (&'static str, i3
     Ok(m)
 }
 
-/// Runs the whole matrix and writes DIR/summary.csv, DIR/summary.md and the plots.
-pub fn thesis(systems: &Path, out: &Path, kp: f64) -> Result<Vec<Measures>, Error> {
+/// One run of a study: tube, controller, frequency [Hz] and gain [A/m].
+type Case = ((&'static str, f64), (&'static str, i32), f64, f64);
+
+/// Runs every case, `jobs` at a time (each run loads its own system), and
+/// gives the measures in the cases' order: the same for any `jobs`.
+pub fn run_cases(systems: &Path, cases: &[Case], jobs: usize, bar: &indicatif::ProgressBar) -> Result<Vec<Measures>, Error> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<Result<Measures, Error>>>> = cases.iter().map(|_| Default::default()).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.clamp(1, cases.len().max(1)) {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&(tube, controller, frequency, kp)) = cases.get(k) else { return };
+                let measured = run_case(systems, tube, controller, frequency, kp);
+                let failed = measured.is_err();
+                *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(measured);
+                bar.inc(1);
+                if failed {
+                    // No new cases: the first failure is the answer.
+                    next.store(cases.len(), std::sync::atomic::Ordering::Relaxed);
+                }
+            });
+        }
+    });
+    results
+        .into_iter()
+        .map(|r| r.into_inner().unwrap_or_else(|e| e.into_inner()))
+        .take_while(Option::is_some)
+        .map(|r| r.expect("taken while some"))
+        .collect::<Result<Vec<_>, _>>()
+        .and_then(|measured| {
+            if measured.len() == cases.len() {
+                Ok(measured)
+            } else {
+                Err(Error::new("a case of the study did not run"))
+            }
+        })
+}
+
+/// Runs the whole matrix and each controller's gain scan, `jobs` runs at a
+/// time, and writes DIR/summary.csv, DIR/summary.md and the plots.
+pub fn thesis(systems: &Path, out: &Path, kp: f64, jobs: usize) -> Result<Vec<Measures>, Error> {
     std::fs::create_dir_all(out).map_err(|e| Error::new(format!("cannot create {}: {e}", out.display())))?;
-    let total = (TUBES.len() * CONTROLLERS.len() * FREQUENCIES.len()) as u64;
-    let bar = indicatif::ProgressBar::new(total);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let mut results = Vec::new();
+    let mut cases: Vec<Case> = Vec::new();
     for tube in TUBES {
         for controller in CONTROLLERS {
             for frequency in FREQUENCIES {
-                bar.set_message(format!("{} m, {}, {frequency} Hz", tube.1, controller.0));
-                results.push(run_case(systems, tube, controller, frequency, kp)?);
-                bar.inc(1);
+                cases.push((tube, controller, frequency, kp));
             }
         }
     }
-    bar.set_message("each controller's best gain");
-    let best = best_gains(systems)?;
+    let matrix = cases.len();
+    for tube in TUBES {
+        for controller in CONTROLLERS {
+            for gain in GAINS {
+                cases.push((tube, controller, 1.0, gain));
+            }
+        }
+    }
+    let bar = indicatif::ProgressBar::new(cases.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs (the matrix, then each controller's gain scan)")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut results = run_cases(systems, &cases, jobs, &bar)?;
     bar.finish_and_clear();
+    let scan = results.split_off(matrix);
+    let best = best_gains(&cases[matrix..], scan);
     write_csv(&out.join("summary.csv"), &results)?;
     std::fs::write(out.join("summary.md"), summary_markdown(&results, kp, &best))
         .map_err(|e| Error::new(format!("cannot write summary.md: {e}")))?;
@@ -235,24 +281,20 @@ pub fn limit_cycle(m: &Measures) -> bool {
 pub const GAINS: [f64; 7] = [5.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0];
 
 /// For each tube and controller at 1 Hz: the gain with the lowest RMS error
-/// among the runs that do not limit-cycle.
-pub fn best_gains(systems: &Path) -> Result<Vec<(f64, &'static str, f64, Measures)>, Error> {
-    let mut best = Vec::new();
-    for tube in TUBES {
-        for controller in CONTROLLERS {
-            let mut chosen: Option<(f64, Measures)> = None;
-            for kp in GAINS {
-                let m = run_case(systems, tube, controller, 1.0, kp)?;
-                if !limit_cycle(&m) && chosen.as_ref().is_none_or(|(_, c)| m.e_rms < c.e_rms) {
-                    chosen = Some((kp, m));
-                }
-            }
-            if let Some((kp, m)) = chosen {
-                best.push((tube.1, controller.0, kp, m));
-            }
+/// among the runs that do not limit-cycle, from the scan's cases and measures.
+pub fn best_gains(cases: &[Case], scan: Vec<Measures>) -> Vec<(f64, &'static str, f64, Measures)> {
+    let mut best: Vec<(f64, &'static str, f64, Measures)> = Vec::new();
+    for (&(tube, controller, _, kp), m) in cases.iter().zip(scan) {
+        if limit_cycle(&m) {
+            continue;
+        }
+        match best.iter_mut().find(|b| b.0 == tube.1 && b.1 == controller.0) {
+            Some(b) if m.e_rms < b.3.e_rms => *b = (tube.1, controller.0, kp, m),
+            Some(_) => {}
+            None => best.push((tube.1, controller.0, kp, m)),
         }
     }
-    Ok(best)
+    best
 }
 
 pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, Measures)]) -> String {

@@ -73,6 +73,9 @@ enum Command {
         /// The equal gain for P, PD and PZ [A/m].
         #[arg(long, default_value_t = controller_equal_gain())]
         kp: f64,
+        /// Runs at a time; default: one per core. The results do not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
+        jobs: Option<u32>,
     },
 }
 
@@ -124,12 +127,13 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Experiment { study, out, systems, kp } => {
+        Command::Experiment { study, out, systems, kp, jobs } => {
             if study != "thesis" {
                 eprintln!("master: unknown study \"{study}\"; the studies are: thesis");
                 return ExitCode::FAILURE;
             }
-            match master::experiment::thesis(&systems, &out, kp) {
+            let jobs = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
+            match master::experiment::thesis(&systems, &out, kp, jobs) {
                 Ok(results) => {
                     println!("{} cases; wrote {}/summary.csv, summary.md, tracking.png, errors.png, efficiency.png", results.len(), out.display());
                     ExitCode::SUCCESS
