@@ -4,9 +4,12 @@
 //! Each case runs one period to settle and three measured periods, and
 //! yields DESIGN §6's measures.
 
+use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 use crate::system::{Ended, Scheme, System};
 use crate::Error;
@@ -48,9 +51,8 @@ pub struct Measures {
     pub trace: Vec<(f64, f64, f64)>,
 }
 
-/// Runs one case.
-pub fn run_case(systems: &Path, tube: (&str, f64), controller: (&'static str, i32), frequency: f64, kp: f64) -> Result<Measures, Error> {
-    let system = System::load(&systems.join(format!("{}.ssp", tube.0)), false, 3)?;
+/// Runs one case on a loaded rig, just instantiated or reset.
+pub fn run_case(system: &System, tube: (&str, f64), controller: (&'static str, i32), frequency: f64, kp: f64) -> Result<Measures, Error> {
     let params: Vec<_> = [
         format!("controller.mode={}", controller.1),
         format!("controller.Kp={kp}"),
@@ -151,40 +153,58 @@ pub fn run_case(systems: &Path, tube: (&str, f64), controller: (&'static str, i3
 /// One run of a study: tube, controller, frequency [Hz] and gain [A/m].
 type Case = ((&'static str, f64), (&'static str, i32), f64, f64);
 
-/// Runs every case, `jobs` at a time (each run loads its own system), and
-/// gives the measures in the cases' order: the same for any `jobs`.
+/// Runs every case, `jobs` at a time, and gives the measures in the cases'
+/// order: the same for any `jobs`.
 pub fn run_cases(systems: &Path, cases: &[Case], jobs: usize, bar: &indicatif::ProgressBar) -> Result<Vec<Measures>, Error> {
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Result<Measures, Error>>>> = cases.iter().map(|_| Default::default()).collect();
+    let next = AtomicUsize::new(0);
+    let results: Vec<Mutex<Option<Result<Measures, Error>>>> = cases.iter().map(|_| Default::default()).collect();
     std::thread::scope(|scope| {
         for _ in 0..jobs.clamp(1, cases.len().max(1)) {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&(tube, controller, frequency, kp)) = cases.get(k) else { return };
-                let measured = run_case(systems, tube, controller, frequency, kp);
-                let failed = measured.is_err();
-                *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(measured);
-                bar.inc(1);
-                if failed {
-                    // No new cases: the first failure is the answer.
-                    next.store(cases.len(), std::sync::atomic::Ordering::Relaxed);
-                }
-            });
+            scope.spawn(|| take_cases(systems, cases, &next, &results, bar));
         }
     });
-    results
-        .into_iter()
-        .map(|r| r.into_inner().unwrap_or_else(|e| e.into_inner()))
-        .take_while(Option::is_some)
-        .map(|r| r.expect("taken while some"))
-        .collect::<Result<Vec<_>, _>>()
-        .and_then(|measured| {
-            if measured.len() == cases.len() {
-                Ok(measured)
-            } else {
-                Err(Error::new("a case of the study did not run"))
+    let done: Vec<Result<Measures, Error>> =
+        results.into_iter().map_while(|r| r.into_inner().unwrap_or_else(|e| e.into_inner())).collect();
+    let measured = done.into_iter().collect::<Result<Vec<_>, _>>()?;
+    if measured.len() < cases.len() {
+        return Err(Error::new("a case of the study did not run"));
+    }
+    Ok(measured)
+}
+
+/// One thread of [`run_cases`]: takes the next case until none is left,
+/// or one failed. It loads a rig once and resets it (fmi2Reset) for its
+/// next case on the same rig; after a failed case it loads it anew.
+fn take_cases(
+    systems: &Path,
+    cases: &[Case],
+    next: &AtomicUsize,
+    results: &[Mutex<Option<Result<Measures, Error>>>],
+    bar: &indicatif::ProgressBar,
+) {
+    let mut loaded: HashMap<&str, System> = HashMap::new();
+    loop {
+        let k = next.fetch_add(1, Ordering::Relaxed);
+        let Some(&(tube, controller, frequency, kp)) = cases.get(k) else { return };
+        let system = match loaded.remove(tube.0) {
+            Some(system) if system.reset().is_ok() => Ok(system),
+            _ => System::load(&systems.join(format!("{}.ssp", tube.0)), false, 3),
+        };
+        let measured = system.and_then(|system| {
+            let measured = run_case(&system, tube, controller, frequency, kp);
+            if measured.is_ok() {
+                loaded.insert(tube.0, system);
             }
-        })
+            measured
+        });
+        let failed = measured.is_err();
+        *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(measured);
+        bar.inc(1);
+        if failed {
+            // No new cases: the first failure is the answer.
+            next.store(cases.len(), Ordering::Relaxed);
+        }
+    }
 }
 
 /// Runs the whole matrix and each controller's gain scan, `jobs` runs at a

@@ -262,6 +262,12 @@ impl Instance {
         let f = &self.fmu.library.functions;
         self.check("fmi2Terminate", unsafe { (f.terminate)(self.component) }).map(|_| ())
     }
+
+    /// fmi2Reset: back to the state right after instantiation.
+    pub fn reset(&self) -> Result<(), CallError> {
+        let f = &self.fmu.library.functions;
+        self.check("fmi2Reset", unsafe { (f.reset)(self.component) }).map(|_| ())
+    }
 }
 
 impl Drop for Instance {

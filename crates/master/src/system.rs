@@ -419,6 +419,12 @@ impl System {
         Ok(bound)
     }
 
+    /// Every instance back to the state right after instantiation
+    /// (fmi2Reset), to run the system again without loading it again.
+    pub fn reset(&self) -> Result<(), CallError> {
+        self.components.iter().try_for_each(|c| c.instance.reset())
+    }
+
     /// Instantiation to initialized: parameters, then Initialization Mode,
     /// then outputs propagated to inputs until they stop changing.
     pub fn initialize(

@@ -1,7 +1,8 @@
 //! Parallel Jacobi stepping gives bitwise the serial results, on both rigs,
 //! through the timed windows (the first, and the one at step 4096 that
-//! spreads the instances anew) and the thread hand-offs. Needs fmu/rig.ssp
-//! and fmu/rig-long.ssp (tests/run.sh builds them).
+//! spreads the instances anew) and the thread hand-offs; and a system reset
+//! (fmi2Reset) runs again as it ran first, as `master experiment` relies
+//! on. Needs fmu/rig.ssp and fmu/rig-long.ssp (tests/run.sh builds them).
 
 use std::path::PathBuf;
 
@@ -35,4 +36,24 @@ fn parallel_stepping_is_bitwise_serial() {
             assert_eq!(serial.len(), parallel.len());
         }
     }
+}
+
+#[test]
+fn a_reset_system_runs_again_bitwise_the_same() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fmu/rig.ssp");
+    let system = System::load(&path, false, 3).expect("built rig");
+    let run = |system: &System| {
+        system.initialize(0.0, &[], &[], None).expect("initializes");
+        let (mut rows, mut row) = (Vec::new(), Vec::new());
+        let ended = system.run(0.0, 2e-4, 0.3, Scheme::Jacobi, &[], None, |_, sys| {
+            sys.sample(&mut row)?;
+            rows.push(row.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            Ok(())
+        });
+        assert!(matches!(ended, Ended::Completed));
+        rows
+    };
+    let first = run(&system);
+    system.reset().expect("every instance resets");
+    assert!(first == run(&system), "the second run differs");
 }
