@@ -60,10 +60,10 @@ struct Grid {
     mask: usize,
     /// Grid steps taken: the row written next is `taken & mask`.
     taken: usize,
-    /// Delay in grid steps of interior element e (junction e to e + 1),
-    /// and of each end element.
-    interior: Vec<usize>,
-    end: usize,
+    /// Per column, the delay in grid steps of the element its waves
+    /// travel: the end elements for columns 0 and 2n − 1, interior element
+    /// e (junction e to e + 1) for columns e + 1 and n + e.
+    delay: Vec<usize>,
     /// Per resistor, this grid step: arriving waves from the left and the
     /// right, the node pressure, the change of flow.
     c_left: Vec<f64>,
@@ -224,7 +224,7 @@ impl Grid {
 
     /// The waves arriving at ends a and b this grid step.
     fn arrivals(&self) -> [f64; 2] {
-        let row = self.row(self.end);
+        let row = self.row(self.delay[0]);
         [self.waves[row], self.waves[row + 2 * self.resistors - 1]]
     }
 
@@ -256,7 +256,7 @@ impl Grid {
         self.c_right[n - 1] = entering[1];
         for e in 0..n - 1 {
             // Element e: rightward from junction e, leftward from junction e + 1.
-            let row = self.row(self.interior[e]);
+            let row = self.row(self.delay[n + e]);
             self.c_left[e + 1] = self.waves[row + n + e];
             self.c_right[e] = self.waves[row + e + 1];
         }
@@ -359,7 +359,12 @@ impl Distributed {
         let interior: Vec<usize> = (0..n.saturating_sub(1))
             .map(|e| (interior_steps * (e + 1)) / (n - 1) - (interior_steps * e) / (n - 1))
             .collect();
-        let rows = interior.iter().copied().chain([d_end_steps]).max().unwrap_or(1).next_power_of_two();
+        let delay: Vec<usize> = std::iter::once(d_end_steps)
+            .chain(interior.iter().copied())
+            .chain(interior.iter().copied())
+            .chain([d_end_steps])
+            .collect();
+        let rows = delay.iter().copied().max().unwrap_or(1).next_power_of_two();
         self.ends = EndHistories::new(t, h, self.p0, lag, lag + comp);
         self.grid = Some(Grid {
             delta,
@@ -367,8 +372,7 @@ impl Distributed {
             waves: vec![self.p0; rows * 2 * n],
             mask: rows - 1,
             taken: 0,
-            interior,
-            end: d_end_steps,
+            delay,
             c_left: vec![0.0; n],
             c_right: vec![0.0; n],
             node: vec![0.0; n],
@@ -409,17 +413,13 @@ impl Distributed {
         match &self.grid {
             None => 0.0,
             Some(g) => {
-                // In flight: what each column sent over its element's last L steps.
-                let n = g.resistors;
-                let delay = |column: usize| match column {
-                    c if c == 0 || c == 2 * n - 1 => g.end,
-                    c if c < n => g.interior[c - 1],
-                    c => g.interior[c - n],
-                };
+                // In flight: what each column sent over its element's last
+                // L steps, that is, every row no older than its delay.
                 let mut sum = 0.0;
-                for column in 0..2 * n {
-                    for back in 1..=delay(column) {
-                        sum += g.waves[g.row(back) + column] - self.p0;
+                for (r, row) in g.waves.chunks_exact(2 * g.resistors).enumerate() {
+                    let age = (g.taken.wrapping_sub(1).wrapping_sub(r) & g.mask) + 1;
+                    for (w, &delay) in row.iter().zip(&g.delay) {
+                        sum += if age <= delay { w - self.p0 } else { 0.0 };
                     }
                 }
                 sum * g.delta / (2.0 * self.zc) + g.thermal.mass(self.p0)
