@@ -14,7 +14,7 @@
 //! the component sent, at least one communication step back, so every read
 //! is of something already received. Element delays are whole grid steps,
 //! which makes the mass identity exact: the mass in flight is
-//! δ/(2Zc)·Σ(W − p0) over the stored waves.
+//! δ/(2Zc)·Σ(W − p0) over the waves still travelling.
 
 use serde::{Deserialize, Serialize};
 
@@ -247,8 +247,8 @@ impl Grid {
         self.step_portable(entering, zc, resistance_times_p)
     }
 
-    /// Every ring gives the value stored `len` steps ago: all reads come
-    /// before the writes.
+    /// Every element delivers what was sent its delay ago: all reads come
+    /// before this step's row is written.
     #[inline(always)]
     fn step_portable(&mut self, entering: [f64; 2], zc: f64, resistance_times_p: f64) {
         let n = self.resistors;
