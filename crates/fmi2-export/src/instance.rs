@@ -91,6 +91,8 @@ pub struct Instance<M: Model> {
     states: HashSet<usize>,
     /// Keeps the strings returned by fmi2GetString alive until the next call.
     strings: Vec<CString>,
+    /// The Real outputs and calculated parameters, checked after every step.
+    results: Vec<&'static Variable<M>>,
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
@@ -98,7 +100,20 @@ type Outcome = Result<Status, String>;
 
 impl<M: Model> Instance<M> {
     pub fn new(logger: Logger, guid: String, resources: Option<PathBuf>) -> Self {
-        Instance { magic: MAGIC, current: Snapshot::start(), logger, guid, resources, states: HashSet::new(), strings: Vec::new() }
+        let results = M::variables()
+            .iter()
+            .filter(|v| matches!(v.field, Field::Real(_)) && matches!(v.causality, Causality::Output | Causality::CalculatedParameter))
+            .collect();
+        Instance {
+            magic: MAGIC,
+            current: Snapshot::start(),
+            logger,
+            guid,
+            resources,
+            states: HashSet::new(),
+            strings: Vec::new(),
+            results,
+        }
     }
 
     pub fn is_valid(&self) -> bool {
@@ -189,7 +204,7 @@ impl<M: Model> Instance<M> {
         check_parameters(&mut self.current.model)?;
         let (model, mut ctx) = self.context();
         model.initialize(&mut ctx)?;
-        check_results(&mut self.current.model)?;
+        check_results(&self.results, &mut self.current.model)?;
         self.current.dirty = false;
         Ok(())
     }
@@ -367,7 +382,7 @@ impl<M: Model> Instance<M> {
         }
         let (model, mut ctx) = self.context();
         let end = model.do_step(t, h, &mut ctx)?;
-        check_results(&mut self.current.model)?;
+        check_results(&self.results, &mut self.current.model)?;
         self.current.time = t + h;
         match end {
             StepEnd::Continue => Ok(Status::Ok),
@@ -481,9 +496,9 @@ pub fn check_parameters<M: Model>(model: &mut M) -> Result<(), String> {
 }
 
 /// A model that computes a NaN or an infinity has failed.
-fn check_results<M: Model>(model: &mut M) -> Result<(), String> {
-    for var in M::variables() {
-        if let (Field::Real(f), Causality::Output | Causality::CalculatedParameter) = (&var.field, var.causality) {
+fn check_results<M: Model>(results: &[&'static Variable<M>], model: &mut M) -> Result<(), String> {
+    for var in results {
+        if let Field::Real(f) = var.field {
             let value = *f(model);
             if !value.is_finite() {
                 return Err(format!("the model computed {value} for \"{}\"", var.name));

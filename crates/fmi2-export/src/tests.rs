@@ -274,3 +274,14 @@ fn resource_locations_parse_in_all_file_uri_forms() {
     }
     assert!(resource_path("http://example.org/x").is_err());
 }
+
+#[test]
+fn a_step_that_computes_an_infinity_is_an_error() {
+    let mut inst = new_instance();
+    inst.set_real(&[VR_GAIN, VR_LIMIT, VR_U], &[10.0, f64::MAX, 1e308]).unwrap();
+    inst.enter_initialization().unwrap();
+    inst.exit_initialization().unwrap();
+    assert_eq!(step(&mut inst, 0.0, 1.0), Status::Error);
+    assert!(inst.logger.last_message.contains("the model computed inf for \"y\""), "{}", inst.logger.last_message);
+    assert_eq!(inst.phase(), Phase::Error);
+}
