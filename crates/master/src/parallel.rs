@@ -59,6 +59,8 @@ pub struct Team<'scope, 'a> {
     /// Per instance: its step times in this window, and their median.
     samples: Vec<Vec<f64>>,
     cost: Vec<f64>,
+    /// Scratch for [`Team::spread`]: instances by cost, work per thread,
+    /// and each instance's thread.
     order: Vec<usize>,
     load: Vec<f64>,
     thread_of: Vec<usize>,
