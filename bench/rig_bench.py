@@ -187,19 +187,28 @@ def main():
         row(f"fmu-manipulation-toolbox 2.0 container{', -mt' if mt else ''}", result, csv,
             "its initialization leaves the loop unsolved: start transient differs")
 
-    # The pure-Python masters run 1 s, scaled to the full span.
+    # The pure-Python masters run 1 s, and 10 steps to time their start-up
+    # (imports, unpacking); the estimate for the full span counts the
+    # start-up once and scales the rest.
     short = min(stop, 1.0)
-    csv = tmp / "fmpy-ssp.csv"
-    code = ("import numpy as np; from fmpy.ssp.simulation import simulate_ssp; "
-            f"r = simulate_ssp({str(REPO / 'fmu/rig.ssp')!r}, stop_time={short}, step_size={h}); "
-            f"np.savetxt({str(csv)!r}, np.c_[r['time'], r['cylinder.x']], delimiter=',', header='time,cylinder.x', comments='')")
-    wall, failure, mem = timed([venv, "-c", code], 300)
-    row("fmpy 0.3.32 fmpy.ssp.simulate_ssp", (wall and wall * stop / short, failure, mem), csv,
-        f"ran {short:g} s, scaled to {stop:g} s" if short < stop else "")
-    csv = tmp / "cofmupy.csv"
-    wall, failure, mem = timed([cofmupy_venv, BENCH / "cofmupy_rig.py", REPO / "fmu", short, h, csv], 600)
-    row("CoFmuPy 1.0.0 (Jacobi)", (wall and wall * stop / short, failure, mem), csv,
-        (f"ran {short:g} s, scaled to {stop:g} s; " if short < stop else "") + "records every step; start transient differs")
+
+    def scaled(name, command, csv, note):
+        wall, failure, mem = timed(command(short, csv), 600)
+        start_up, _, _ = timed(command(10 * h, tmp / "start-up.csv"), 600)
+        if wall is None or start_up is None or short >= stop:
+            row(name, (wall, failure, mem), csv, note)
+            return
+        row(name, (start_up + (wall - start_up) * stop / short, failure, mem), csv,
+            f"ran {short:g} s; start-up ({start_up:.2f} s) once, the rest scaled to {stop:g} s" + (f"; {note}" if note else ""))
+
+    def fmpy_ssp(span, csv):
+        return [venv, "-c", "import numpy as np; from fmpy.ssp.simulation import simulate_ssp; "
+                f"r = simulate_ssp({str(REPO / 'fmu/rig.ssp')!r}, stop_time={span}, step_size={h}); "
+                f"np.savetxt({str(csv)!r}, np.c_[r['time'], r['cylinder.x']], delimiter=',', header='time,cylinder.x', comments='')"]
+
+    scaled("fmpy 0.3.32 fmpy.ssp.simulate_ssp", fmpy_ssp, tmp / "fmpy-ssp.csv", "")
+    scaled("CoFmuPy 1.0.0 (Jacobi)", lambda span, csv: [cofmupy_venv, BENCH / "cofmupy_rig.py", REPO / "fmu", span, h, csv],
+           tmp / "cofmupy.csv", "records every step; start transient differs")
 
     machine = subprocess.run(["uname", "-srm"], capture_output=True, text=True).stdout.strip()
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), "?")
