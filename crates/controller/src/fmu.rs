@@ -158,6 +158,7 @@ impl Model for ControllerFmu {
         description: "Sampled position controller of the pneumatic rig: P, PD or pole/zero cancellation, with valve dead-band compensation",
         version: env!("CARGO_PKG_VERSION"),
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 2e-4 },
+        state_layout: 1,
     };
 
     fn variables() -> &'static [Variable<Self>] {

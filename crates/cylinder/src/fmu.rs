@@ -192,6 +192,7 @@ impl Model for CylinderFmu {
         description: "Double-acting pneumatic cylinder: polytropic chambers on transmission-line ports, viscous and Coulomb friction, end stops",
         version: env!("CARGO_PKG_VERSION"),
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 2e-4 },
+        state_layout: 1,
     };
 
     fn variables() -> &'static [Variable<Self>] {

@@ -49,9 +49,10 @@ pub mod allowed {
 /// Marks a live instance, so that a stray pointer is refused, not used.
 const MAGIC: u64 = 0x464D_4932_5253_4653; // "FMI2RSFS"
 
-/// Serialized FMU states start with this tag and a format version.
+/// Serialized FMU states start with this tag and a format version (2: the
+/// header holds the model's state layout).
 const STATE_TAG: [u8; 8] = *b"FMI2STAT";
-const STATE_FORMAT: u32 = 1;
+const STATE_FORMAT: u32 = 2;
 
 /// Relative tolerance on currentCommunicationPoint: importers accumulate
 /// `time += h`, which drifts by a few ulps a step.
@@ -430,9 +431,10 @@ impl<M: Model> Instance<M> {
         self.states.drain().collect()
     }
 
-    /// Versioned, pointer-free bytes: tag, format version, GUID, then the state.
+    /// Versioned, pointer-free bytes: tag, format version, GUID, the
+    /// model's state layout, then the state.
     pub fn serialize(&self, snapshot: &Snapshot<M>) -> Result<Vec<u8>, String> {
-        bincode::serialize(&(STATE_TAG, STATE_FORMAT, &self.guid, snapshot)).map_err(|e| e.to_string())
+        bincode::serialize(&(STATE_TAG, STATE_FORMAT, &self.guid, M::INFO.state_layout, snapshot)).map_err(|e| e.to_string())
     }
 
     pub fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot<M>, String> {
@@ -447,6 +449,13 @@ impl<M: Model> Instance<M> {
         }
         if guid != self.guid {
             return Err(format!("serialized FMU state belongs to GUID {guid}, not {}", self.guid));
+        }
+        let layout: u32 = bincode::deserialize_from(&mut reader).map_err(|e| format!("serialized FMU state is corrupt: {e}"))?;
+        if layout != M::INFO.state_layout {
+            return Err(format!(
+                "serialized FMU state has layout {layout} of the model's state, this binary reads layout {}",
+                M::INFO.state_layout
+            ));
         }
         let snapshot: Snapshot<M> =
             bincode::deserialize_from(&mut reader).map_err(|e| format!("serialized FMU state is corrupt: {e}"))?;

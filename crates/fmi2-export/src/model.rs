@@ -12,6 +12,10 @@ pub struct ModelInfo {
     pub description: &'static str,
     pub version: &'static str,
     pub default_experiment: DefaultExperiment,
+    /// The layout of the model's serialized state. Bump it when the
+    /// model's fields change: a serialized FMU state of another layout is
+    /// refused, though its GUID (the modelDescription's) is the same.
+    pub state_layout: u32,
 }
 
 pub struct DefaultExperiment {

@@ -48,6 +48,7 @@ impl Model for Integrator {
         description: "toy integrator",
         version: "1",
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.1 },
+        state_layout: 1,
     };
 
     fn variables() -> &'static [Variable<Self>] {
@@ -284,4 +285,20 @@ fn a_step_that_computes_an_infinity_is_an_error() {
     assert_eq!(step(&mut inst, 0.0, 1.0), Status::Error);
     assert!(inst.logger.last_message.contains("the model computed inf for \"y\""), "{}", inst.logger.last_message);
     assert_eq!(inst.phase(), Phase::Error);
+}
+
+#[test]
+fn a_state_of_another_layout_or_format_is_refused() {
+    let inst = initialized();
+    let bytes = inst.serialize(&inst.snapshot()).unwrap();
+    // The header: tag (8), format (4), GUID (8-byte length, then text), layout (4).
+    let guid_end = 12 + 8 + guid::<Integrator>().len();
+    let mut other_layout = bytes.clone();
+    other_layout[guid_end..guid_end + 4].copy_from_slice(&7u32.to_le_bytes());
+    let refused = inst.deserialize(&other_layout).err().unwrap();
+    assert!(refused.contains("has layout 7") && refused.contains("reads layout 1"), "{refused}");
+    let mut other_format = bytes.clone();
+    other_format[8..12].copy_from_slice(&1u32.to_le_bytes());
+    assert!(inst.deserialize(&other_format).err().unwrap().contains("has format 1"));
+    assert!(inst.deserialize(&bytes).is_ok());
 }

@@ -140,6 +140,8 @@ impl Model for TubeFmu {
         description: "Pneumatic tube as a transmission line (TLM ports at both ends), with lag compensation for Jacobi masters",
         version: env!("CARGO_PKG_VERSION"),
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 2e-4 },
+        // 2: the distributed line's grid changed (wave store by grid step).
+        state_layout: 2,
     };
 
     fn variables() -> &'static [Variable<Self>] {

@@ -192,6 +192,7 @@ impl Model for ValveFmu {
         description: "3-way proportional flow valve (SMC VEF 3121 type) with spool dynamics, choked/unchoked orifice flow and a transmission-line port",
         version: env!("CARGO_PKG_VERSION"),
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 2e-4 },
+        state_layout: 1,
     };
 
     fn variables() -> &'static [Variable<Self>] {

@@ -26,6 +26,7 @@ impl Model for Counter {
         description: "Test FMU: integrates u; fails at fail_at, ends the simulation at stop_at",
         version: "1",
         default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.01 },
+        state_layout: 1,
     };
 
     fn variables() -> &'static [Variable<Self>] {
