@@ -151,7 +151,7 @@ pub fn run_case(system: &System, tube: (&str, f64), controller: (&'static str, i
 }
 
 /// One run of a study: tube, controller, frequency [Hz] and gain [A/m].
-type Case = ((&'static str, f64), (&'static str, i32), f64, f64);
+pub type Case = ((&'static str, f64), (&'static str, i32), f64, f64);
 
 /// Runs every case, `jobs` at a time, and gives the measures in the cases'
 /// order: the same for any `jobs`.
