@@ -18,7 +18,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::womersley::Fit;
+use crate::womersley::{AIR_HEAT_TRANSFER_TERMS, FRICTION_TERMS};
 use crate::history::EndHistories;
 use crate::{compensation, End, Friction, TubeParams, P_FLOOR};
 
@@ -97,13 +97,13 @@ impl Thermal {
     }
 
     fn new(params: &TubeParams, p0: f64, n: usize, delta: f64) -> Self {
-        let fit = Fit::air_heat_transfer();
+
         let rho = p0 / (air::R * params.temperature);
         let kappa = params.mu / rho / crate::womersley::PRANDTL;
         let radius2 = (params.diameter / 2.0).powi(2);
         let segment = params.compliance() / n as f64;
         let mut t = Thermal::none(n);
-        for &(b_hat, w) in &fit.terms {
+        for &(b_hat, w) in &AIR_HEAT_TRANSFER_TERMS {
             let capacity = w * segment;
             let decay = (-b_hat * kappa / radius2 * delta).exp();
             t.capacity.push(capacity);
@@ -161,13 +161,12 @@ impl Unsteady {
     }
 
     fn new(params: &TubeParams, p0: f64, n: usize, delta: f64) -> Self {
-        let fit = Fit::friction();
         let rho = p0 / (air::R * params.temperature);
         let radius2 = (params.diameter / 2.0).powi(2);
         let nu = params.mu / rho;
         let drop_per_velocity_change = params.length / n as f64 / (rho * params.area());
         let mut u = Unsteady::none(n);
-        for &(a_hat, m_hat) in &fit.terms {
+        for &(a_hat, m_hat) in &FRICTION_TERMS {
             let a = a_hat * nu / radius2;
             let g = m_hat * params.mu / radius2;
             let e = (-a * delta).exp();

@@ -5,7 +5,7 @@
 //!   Z(ω) = iωρ / (1 − 2·J1(k)/(k·J0(k))),  k = i^(3/2)·sqrt(ω·R²/ν).
 //!
 //! At DC it is the steady 8μ/R² (Hagen–Poiseuille); the rest, the
-//! unsteady part, is fitted here once in dimensionless form,
+//! unsteady part, is fitted in dimensionless form (and tabulated),
 //!
 //!   (Z − 8μ/R² − iωρ)·R²/μ ≈ Σ m_i·iω̂/(iω̂ + a_i),  ω̂ = ω·R²/ν,
 //!
@@ -22,8 +22,6 @@
 //!
 //! γ − 1 at DC (isothermal) and zero at high frequency (isentropic). It is
 //! fitted as Σ w_i/(1 + iω̂/b_i): compliances behind thermal resistances.
-
-use std::sync::OnceLock;
 
 use nalgebra::{Complex, DMatrix, DVector};
 
@@ -58,6 +56,34 @@ pub fn thermal_compliance(omega_hat: f64, gamma: f64) -> C64 {
 /// Prandtl number of air.
 pub const PRANDTL: f64 = 0.71;
 
+/// The friction fit's terms, (a_i, m_i), as [`Fit::new`] computes them (a
+/// test checks it). They are dimensionless, so every tube shares them, and
+/// tabulated, so that no tube has to fit them when it loads.
+pub const FRICTION_TERMS: [(f64, f64); 9] = [
+    (10.0, 0.16031846465447702),
+    (31.622776601683793, 5.1191791645461135),
+    (100.0, 5.943812007329751),
+    (316.22776601683796, 14.74117599098765),
+    (1000.0, 20.35548306806283),
+    (3162.2776601683795, 45.22657487668303),
+    (10000.0, 72.40485968252298),
+    (31622.776601683792, 71.88519741900888),
+    (100000.0, 686.348350989952),
+];
+
+/// The heat-transfer fit's terms for air, (b_i, w_i), as
+/// `Fit::thermal(air::KAPPA)` computes them (a test checks it).
+pub const AIR_HEAT_TRANSFER_TERMS: [(f64, f64); 8] = [
+    (3.1622776601683795, 0.11545784892082513),
+    (10.0, 0.20609066219942968),
+    (100.0, 0.050973851402757675),
+    (316.22776601683796, 0.006561746392202325),
+    (1000.0, 0.014336601335270203),
+    (3162.2776601683795, 0.0024250465473315864),
+    (10000.0, 0.00465165984892882),
+    (100000.0, 0.0030411244648435587),
+];
+
 /// Fitted terms: (pole, weight), both dimensionless.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fit {
@@ -78,19 +104,6 @@ impl Fit {
             |w| (C64::new(8.0, w) + unsteady_impedance(w)).norm(),
             |w, p| C64::new(0.0, w) / C64::new(p, w),
         )
-    }
-
-    /// The friction fit, computed on first use: it is dimensionless, so
-    /// every tube shares it.
-    pub fn friction() -> &'static Fit {
-        static FIT: OnceLock<Fit> = OnceLock::new();
-        FIT.get_or_init(Fit::new)
-    }
-
-    /// The heat-transfer fit for air (γ = air::KAPPA), computed on first use.
-    pub fn air_heat_transfer() -> &'static Fit {
-        static FIT: OnceLock<Fit> = OnceLock::new();
-        FIT.get_or_init(|| Fit::thermal(air::KAPPA))
     }
 
     /// The heat-transfer fit: low-pass terms, relative to the total compliance.
@@ -209,6 +222,16 @@ mod tests {
         }
         println!("{} terms, worst relative impedance error {worst:.2e}", fit.terms.len());
         assert!(worst < 0.01);
+    }
+
+    #[test]
+    fn the_tables_are_the_fits() {
+        for (table, fit) in [(&FRICTION_TERMS[..], Fit::new()), (&AIR_HEAT_TRANSFER_TERMS[..], Fit::thermal(air::KAPPA))] {
+            assert_eq!(table.len(), fit.terms.len());
+            for (&(a, m), &(b, w)) in table.iter().zip(&fit.terms) {
+                assert!((a / b - 1.0).abs() < 1e-12 && (m / w - 1.0).abs() < 1e-9, "{:?} vs {:?}", (a, m), (b, w));
+            }
+        }
     }
 
     #[test]
