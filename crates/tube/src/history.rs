@@ -21,14 +21,21 @@ impl History {
         History { times: vec![0.0; capacity], values: vec![0.0; capacity], head: 0, len: 0 }
     }
 
+    /// The slot of the k-th oldest sample (k < capacity): a subtraction,
+    /// not a modulo, which costs a division on every read.
     fn slot(&self, k: usize) -> usize {
-        (self.head + k) % self.times.len()
+        let s = self.head + k;
+        if s >= self.times.len() {
+            s - self.times.len()
+        } else {
+            s
+        }
     }
 
     /// Appends a sample; the oldest one goes when the ring is full.
     pub fn push(&mut self, t: f64, value: f64) {
         if self.len == self.times.len() {
-            self.head = (self.head + 1) % self.times.len();
+            self.head = self.slot(1);
             self.len -= 1;
         }
         let s = self.slot(self.len);
