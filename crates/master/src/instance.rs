@@ -226,23 +226,18 @@ impl Instance {
 
     /// Sets one variable from its text: a number, or true/false.
     pub fn set_text(&self, vr: u32, ty: VarType, text: &str) -> Result<(), CallError> {
-        let f = &self.fmu.library.functions;
-        match ty {
-            VarType::Real => self.set_real(&[vr], &[text.parse::<f64>().unwrap_or(f64::NAN)]),
-            VarType::Integer => {
-                let v: c_int = text.parse().unwrap_or(0);
-                self.check("fmi2SetInteger", unsafe { (f.set_integer)(self.component, &vr, 1, &v) }).map(|_| ())
-            }
-            VarType::Boolean => {
-                let v: c_int = matches!(text, "true" | "1") as c_int;
-                self.check("fmi2SetBoolean", unsafe { (f.set_boolean)(self.component, &vr, 1, &v) }).map(|_| ())
-            }
+        let value = match ty {
+            VarType::Real => text.parse::<f64>().unwrap_or(f64::NAN),
+            VarType::Integer => text.parse::<c_int>().unwrap_or(0) as f64,
+            VarType::Boolean => matches!(text, "true" | "1") as c_int as f64,
             VarType::String => {
+                let f = &self.fmu.library.functions;
                 let s = CString::new(text).unwrap_or_default();
                 let p = s.as_ptr();
-                self.check("fmi2SetString", unsafe { (f.set_string)(self.component, &vr, 1, &p) }).map(|_| ())
+                return self.check("fmi2SetString", unsafe { (f.set_string)(self.component, &vr, 1, &p) }).map(|_| ());
             }
-        }
+        };
+        self.set_value(vr, ty, value)
     }
 
     pub fn do_step(&self, t: f64, h: f64) -> Result<Step, CallError> {

@@ -155,9 +155,9 @@ struct RowWriter {
 
 enum Sink {
     Thread {
-        full: Option<std::sync::mpsc::SyncSender<Vec<f64>>>,
+        full: std::sync::mpsc::SyncSender<Vec<f64>>,
         spare: std::sync::mpsc::Receiver<Vec<f64>>,
-        writer: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+        writer: std::thread::JoinHandle<std::io::Result<()>>,
     },
     Inline {
         out: Box<dyn Write + Send>,
@@ -202,7 +202,7 @@ impl RowWriter {
                 None => out.flush(),
             }
         });
-        RowWriter { width, block, sink: Sink::Thread { full: Some(full), spare, writer: Some(writer) } }
+        RowWriter { width, block, sink: Sink::Thread { full, spare, writer } }
     }
 
     fn push(&mut self, t: f64, row: &[f64]) {
@@ -218,10 +218,7 @@ impl RowWriter {
         match &mut self.sink {
             Sink::Thread { full, spare, .. } => {
                 let next = spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.width * Self::ROWS_PER_BLOCK));
-                let block = std::mem::replace(&mut self.block, next);
-                if let Some(full) = full {
-                    let _ = full.send(block);
-                }
+                let _ = full.send(std::mem::replace(&mut self.block, next));
             }
             Sink::Inline { out, number, failed } => {
                 if failed.is_none() {
@@ -237,12 +234,9 @@ impl RowWriter {
         self.flush_block();
         match self.sink {
             Sink::Thread { full, writer, .. } => {
+                // The closed channel ends the writer's loop.
                 drop(full);
-                match writer.map(|w| w.join()) {
-                    Some(Ok(result)) => result,
-                    Some(Err(_)) => Err(std::io::Error::other("the results writer panicked")),
-                    None => Ok(()),
-                }
+                writer.join().unwrap_or_else(|_| Err(std::io::Error::other("the results writer panicked")))
             }
             Sink::Inline { mut out, failed, .. } => match failed {
                 Some(e) => Err(e),

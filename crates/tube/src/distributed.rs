@@ -97,7 +97,6 @@ impl Thermal {
     }
 
     fn new(params: &TubeParams, p0: f64, n: usize, delta: f64) -> Self {
-
         let rho = p0 / (air::R * params.temperature);
         let kappa = params.mu / rho / crate::womersley::PRANDTL;
         let radius2 = (params.diameter / 2.0).powi(2);
