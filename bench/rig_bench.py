@@ -128,7 +128,7 @@ def main():
     fmt_venv, cofmupy_venv = REPO / ".venv-bench-fmt/bin/python", REPO / ".venv-bench-cofmupy/bin/python"
 
     print(f"reference: the monolithic rig at δ = 10 µs, {stop:g} s ...", flush=True)
-    subprocess.run([REPO / "target/release/rig-reference", "--stop", str(stop), "--delta", "1e-5", "--csv",
+    subprocess.run([REPO / "target/release/rig", "reference", "--stop", str(stop), "--delta", "1e-5", "--csv",
                     tmp / "reference.csv"], check=True, capture_output=True)
     reference = positions(tmp / "reference.csv")
     rows = []
@@ -151,7 +151,7 @@ def main():
            "tube_b.n_segments=10", note="not the default line (DESIGN: N = 20)")
     csv = tmp / "monolithic.csv"
     row(f"monolithic rig (no FMI, δ = {h * 1e3:g} ms)",
-        fastest([REPO / "target/release/rig-reference", "--stop", stop, "--delta", h, "--csv", csv], 120, repeat), csv)
+        fastest([REPO / "target/release/rig", "reference", "--stop", stop, "--delta", h, "--csv", csv], 120, repeat), csv)
 
     for parallel in [False, True]:
         fmu = tmp / f"c-container-{parallel}.fmu"

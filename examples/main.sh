@@ -5,5 +5,6 @@
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 mkdir -p "$repo/results"
-"$repo/target/release/master" run "$repo/fmu/rig.ssp" --output "$repo/results/rig.csv" --plot "$repo/results/rig.png"
+"$repo/target/release/master" run "$repo/fmu/rig.ssp" --output "$repo/results/rig.csv" --plot "$repo/results/rig.png" \
+    --plot-vars controller.x_ref,cylinder.x,cylinder.p_a,cylinder.p_b,valve_ext.mdot,valve_ret.mdot
 echo "wrote $repo/results/rig.csv and $repo/results/rig.png"

@@ -1,7 +1,29 @@
 #!/usr/bin/env bash
-# Builds every crate in release mode and packs each model into fmu/<name>.fmu.
+# Builds every crate in release mode, packs each FMU crate under fmu/ into
+# fmu/<name>.fmu, the test FMUs into target/test-fmus/, and the rig's two
+# variants into fmu/rig.ssp and fmu/rig-long.ssp.
+# With --update-xml, also rewrites the reviewed copies in xml/ (review the diff).
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
-cargo build --release --workspace --quiet
-target/release/package-fmus --out "$repo/fmu"
+update=()
+xml_out="$repo/target/ssd"
+if [ "${1:-}" = "--update-xml" ]; then
+    update=(--update-xml "$repo/xml")
+    xml_out="$repo/xml"
+fi
+cargo build --release --workspace
+release="$repo/target/release"
+libraries=()
+for crate in fmu/*/; do
+    name="$(basename "$crate")"
+    [ "$name" = packager ] && continue
+    libraries+=("$release/lib${name}_fmu.so")
+done
+"$release/package-fmus" --out "$repo/fmu" "${update[@]}" "${libraries[@]}"
+"$release/package-fmus" --out "$repo/target/test-fmus" "$release"/libtest_*_fmu.so
+mkdir -p "$xml_out"
+"$release/rig" ssd --out "$xml_out"
+for variant in rig rig-long; do
+    "$release/package-fmus" ssp "$xml_out/$variant.ssd" --fmus "$repo/fmu" --out "$repo/fmu/$variant.ssp"
+done

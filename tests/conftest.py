@@ -22,6 +22,12 @@ def ssp_path(name: str) -> pathlib.Path:
     return fmu_path(name, ".ssp")
 
 
+# fmpy's logger proxy keeps one global pointer to the last logger given to
+# addLoggerProxy, also for its default callbacks: a recorder collected by
+# Python would leave it dangling for every later FMU that logs.
+_RECORDERS = []
+
+
 class RecordingLogger:
     """fmi2CallbackFunctions whose logger keeps (instance, status, category, message)."""
 
@@ -38,6 +44,7 @@ class RecordingLogger:
         self.callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
         # fmpy's C proxy formats the variadic message before it reaches Python.
         addLoggerProxy(ctypes.byref(self.callbacks))
+        _RECORDERS.append(self)
 
     def errors(self):
         return [m for (_, status, _, m) in self.messages if status >= fmi2.fmi2Error]

@@ -86,18 +86,21 @@ BAD_PARAMETERS = [
 
 
 @pytest.mark.parametrize("name,variable,value,words", BAD_PARAMETERS)
-def test_bad_parameters_are_refused_at_exit_initialization(name, variable, value, words, recorder):
+def test_bad_parameters_are_refused_by_name(name, variable, value, words, recorder):
+    """Integers out of their range at the set (the model keeps them as
+    enumerations or counts); Reals and joint checks at fmi2ExitInitializationMode."""
     slave = Slave(fmu_path(name))
     try:
         fmu = slave.instance("bad", recorder)
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         if isinstance(value, int):
-            fmu.setInteger([slave.vr[variable]], [value])
+            with pytest.raises(FMICallException, match="fmi2SetInteger"):
+                fmu.setInteger([slave.vr[variable]], [value])
         else:
             fmu.setReal([slave.vr[variable]], [value])
-        with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
-            fmu.exitInitializationMode()
+            with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
+                fmu.exitInitializationMode()
         message = recorder.errors()[-1]
         assert f'"{variable}"' in message and words in message, message
     finally:
@@ -174,12 +177,14 @@ def test_fmu_state_and_serialization_continue_bitwise_for_every_fmu(name):
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_every_library_exports_exactly_the_34_fmi2_functions(name):
+def test_every_library_exports_the_34_fmi2_functions_and_its_description_only(name):
     import subprocess
     from conftest import REPO
     library = REPO / "target" / "release" / f"lib{name}_fmu.so"
     out = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True, check=True)
     symbols = {line.split()[-1] for line in out.stdout.splitlines() if line.strip()}
+    # The one extra is the modelDescription the packager reads.
+    symbols.remove("fmi2_export_model_description")
     assert len(symbols) == 34 and all(s.startswith("fmi2") for s in symbols), sorted(symbols)
 
 

@@ -272,7 +272,8 @@ def test_broken_system_files_say_what_is_wrong(tmp_path):
     shutil.copy(COUNTER, tmp_path / "counter.fmu")
     (tmp_path / "first.ssv").write_text("<not-closed")
     cases = {
-        "unknown.ssd": (SSD_HEAD.replace('source="first.ssv"', 'source="missing.ssv"') + "</ssd:Elements></ssd:System></ssd:SystemStructureDescription>", "missing.ssv"),
+        "unknown.ssd": (SSD_HEAD.replace('source="first.ssv"', 'source="missing.ssv"') + "</ssd:System></ssd:SystemStructureDescription>", "missing.ssv"),
+        "unclosed.ssd": (SSD_HEAD + "</ssd:Elements></ssd:System></ssd:SystemStructureDescription>", "invalid XML at line 11"),
         "bad_connection.ssd": (SSD_HEAD.replace('<ssd:ParameterBinding source="first.ssv"/>', '') + """    <ssd:Connections>
       <ssd:Connection startElement="first" startConnector="y" endElement="third" endConnector="u"/>
     </ssd:Connections></ssd:System></ssd:SystemStructureDescription>""", 'unknown component "third"'),
@@ -297,13 +298,22 @@ def test_the_long_rig_applies_its_bindings(tmp_path):
     assert r["tube_a.m_air"][0] > 0.8 * 3.5e5 * volume / (287.058 * 293.15)
 
 
-def test_the_thesis_experiment_writes_its_report(tmp_path):
+RIG = REPO / "target" / "release" / "rig"
+
+
+def rig(*args):
+    out = subprocess.run([str(RIG), *map(str, args)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    return out
+
+
+def test_the_thesis_study_writes_its_report(tmp_path):
     out = tmp_path / "thesis"
-    result = master("experiment", "thesis", "--out", out, "--systems", REPO / "fmu", "--jobs", 2)
+    result = rig("study", "thesis", "--out", out, "--systems", REPO / "fmu", "--jobs", 2)
     assert "18 cases" in result.stdout
     # Runs in parallel give what one at a time gives.
     serial = tmp_path / "serial"
-    master("experiment", "thesis", "--out", serial, "--systems", REPO / "fmu", "--jobs", 1)
+    rig("study", "thesis", "--out", serial, "--systems", REPO / "fmu", "--jobs", 1)
     for name in ["summary.csv", "summary.md"]:
         assert (out / name).read_text() == (serial / name).read_text(), name
     for name in ["summary.csv", "summary.md", "tracking.png", "errors.png", "efficiency.png"]:

@@ -152,12 +152,12 @@ def test_out_of_range_parameters_are_refused_at_exit_initialization(valve, recor
         with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
             fmu.exitInitializationMode()
         assert f'"{name}"' in recorder.errors()[-1] and words in recorder.errors()[-1], recorder.errors()
+    # An Integer out of its range is refused at the set already.
     fmu = valve.instance("bad_model", recorder)
     fmu.enterInitializationMode()
-    fmu.setInteger([valve.vr["area_model"]], [5])
     with pytest.raises(FMICallException):
-        fmu.exitInitializationMode()
-    assert '"area_model"' in recorder.errors()[-1]
+        fmu.setInteger([valve.vr["area_model"]], [5])
+    assert '"area_model"' in recorder.errors()[-1] and "[0, 1]" in recorder.errors()[-1]
 
 
 def test_calls_out_of_sequence_and_read_only_sets_are_errors(valve, recorder):
@@ -240,7 +240,7 @@ def test_fmu_state_get_set_and_serialization_round_trip_exactly(valve, recorder)
     fmu.freeFMUstate(restored)
     with pytest.raises(FMICallException):
         fmu.deSerializeFMUstate(data[:-5])
-    assert "corrupt" in recorder.errors()[-1] or "trailing" in recorder.errors()[-1]
+    assert "bytes of payload but holds" in recorder.errors()[-1], recorder.errors()[-1]
 
 
 def library_path():

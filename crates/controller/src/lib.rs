@@ -1,10 +1,10 @@
 //! The rig's position controller (DESIGN §3.4): P, PD or pole/zero
 //! cancellation (PZ), sampled at `sample_time`, driving the extension and
 //! retraction valves around `i_center` with dead-band compensation. Plain
-//! Rust, usable without FMI; [`fmu`] wraps it and [`plant`] designs PZ.
+//! Rust, usable without FMI; [`fmu`] wraps it. The PZ design for the rig is
+//! the rig crate's.
 
 pub mod fmu;
-pub mod plant;
 
 use serde::{Deserialize, Serialize};
 
@@ -16,6 +16,17 @@ pub enum Mode {
     PZ,
 }
 
+impl Mode {
+    /// The FMU's `mode`: 0 P, 1 PD, 2 PZ.
+    pub fn from_index(k: i32) -> Mode {
+        match k {
+            0 => Mode::P,
+            1 => Mode::PD,
+            _ => Mode::PZ,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Reference {
     /// The input x_ref_in.
@@ -24,6 +35,17 @@ pub enum Reference {
     Sine,
     /// ref_offset + ref_amplitude from t = 0 on.
     Step,
+}
+
+impl Reference {
+    /// The FMU's `ref_type`: 0 external, 1 sine, 2 step.
+    pub fn from_index(k: i32) -> Reference {
+        match k {
+            0 => Reference::External,
+            1 => Reference::Sine,
+            _ => Reference::Step,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -58,9 +80,7 @@ impl Biquad {
     /// at sample time T. It keeps the DC gain exactly.
     pub fn tustin(num: [f64; 3], den: [f64; 3], t: f64) -> Self {
         let k = 2.0 / t;
-        let map = |[c2, c1, c0]: [f64; 3]| {
-            [c2 * k * k + c1 * k + c0, 2.0 * (c0 - c2 * k * k), c2 * k * k - c1 * k + c0]
-        };
+        let map = |[c2, c1, c0]: [f64; 3]| [c2 * k * k + c1 * k + c0, 2.0 * (c0 - c2 * k * k), c2 * k * k - c1 * k + c0];
         let (n, d) = (map(num), map(den));
         Biquad { b: [n[0] / d[0], n[1] / d[0], n[2] / d[0]], a: [d[1] / d[0], d[2] / d[0]], z: [0.0; 2] }
     }
@@ -111,6 +131,12 @@ pub struct Controller {
     pub last: Sample,
 }
 
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
 impl ControllerParams {
     /// The controller FMU's defaults: PZ on the default rig with 0.55 m tubes,
     /// tracking DESIGN's 1 Hz sine.
@@ -122,7 +148,7 @@ impl ControllerParams {
         // PD's derivative gain [A·s/m]: keeps PD stable wherever P is, across
         // the thesis matrix at the equal gain, with margin (scan in docs/components.md).
         kd: 0.05,
-        // Poles fitted for the default rig with 0.55 m tubes (`plant::fitted_poles`;
+        // Poles fitted for the default rig with 0.55 m tubes (`rig::plant`;
         // a test keeps these in step with the fit).
         omega_p: 105.7,
         zeta_p: 0.190,

@@ -46,6 +46,12 @@ pub struct CylinderParams {
     pub p_b0: f64,
 }
 
+impl Default for CylinderParams {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
 impl CylinderParams {
     /// DESIGN §4.
     pub const DEFAULT: CylinderParams = CylinderParams {

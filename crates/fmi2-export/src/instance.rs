@@ -1,21 +1,21 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine, value access
 //! through the variable table, and FMU state snapshots. Safe Rust; the C
-//! ABI in `ffi` only converts pointers and catches panics.
+//! ABI in `abi` only converts pointers and catches panics.
 
 use std::collections::HashSet;
 use std::ffi::CString;
 use std::path::PathBuf;
 
-use serde::{Deserialize, Serialize};
+use fmi2_sys::Status;
 
-use crate::ffi::Status;
 use crate::logger::{Category, Logger};
 use crate::model::{Context, Model, StepEnd};
-use crate::variables::{Causality, Field, Start, Variable};
+use crate::state::{self, Frame};
+use crate::variables::{Causality, Field, Kind, Variable};
 
 /// The states of FMI 2.0 §4.2.4 that this framework can be in. It never
 /// runs asynchronously, so StepInProgress and StepCanceled do not occur.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
     Instantiated,
     InitializationMode,
@@ -26,6 +26,9 @@ pub enum Phase {
 }
 
 impl Phase {
+    const ALL: [Phase; 6] =
+        [Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::Error];
+
     const fn bit(self) -> u8 {
         1 << self as u8
     }
@@ -46,45 +49,25 @@ pub mod allowed {
     pub const STATUS: u8 = StepComplete.bit() | StepFailed.bit() | Terminated.bit();
 }
 
-/// Marks a live instance, so that a stray pointer is refused, not used.
-const MAGIC: u64 = 0x464D_4932_5253_4653; // "FMI2RSFS"
-
-/// Serialized FMU states start with this tag and a format version (2: the
-/// header holds the model's state layout).
-const STATE_TAG: [u8; 8] = *b"FMI2STAT";
-const STATE_FORMAT: u32 = 2;
-
 /// Relative tolerance on currentCommunicationPoint: importers accumulate
 /// `time += h`, which drifts by a few ulps a step.
 const TIME_TOLERANCE: f64 = 1e-9;
 
-#[derive(Clone, Serialize, Deserialize)]
-pub struct Snapshot<M> {
+/// An FMU state held in memory (fmi2GetFMUstate): the framework's fields
+/// and the model's own bytes.
+pub struct Saved {
+    frame: Frame,
+    model: Vec<u8>,
+}
+
+pub struct Instance<M: Model> {
     model: M,
     phase: Phase,
     time: f64,
     stop_time: Option<f64>,
     terminated: bool,
+    /// In Initialization Mode: a value changed since the model last initialized.
     dirty: bool,
-}
-
-impl<M: Model> Snapshot<M> {
-    /// The state right after fmi2Instantiate, which fmi2Reset returns to.
-    fn start() -> Self {
-        Snapshot {
-            model: start_values::<M>(),
-            phase: Phase::Instantiated,
-            time: 0.0,
-            stop_time: None,
-            terminated: false,
-            dirty: true,
-        }
-    }
-}
-
-pub struct Instance<M: Model> {
-    magic: u64,
-    current: Snapshot<M>,
     pub logger: Logger,
     guid: String,
     resources: Option<PathBuf>,
@@ -92,22 +75,31 @@ pub struct Instance<M: Model> {
     states: HashSet<usize>,
     /// Keeps the strings returned by fmi2GetString alive until the next call.
     strings: Vec<CString>,
-    /// The Real outputs and calculated parameters, checked after every step.
-    results: Vec<&'static Variable<M>>,
+    /// Table positions of the Real outputs and calculated parameters, checked after every step.
+    results: Vec<usize>,
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
 type Outcome = Result<Status, String>;
 
 impl<M: Model> Instance<M> {
-    pub fn new(logger: Logger, guid: String, resources: Option<PathBuf>) -> Self {
-        let results = M::variables()
+    pub fn new(model: M, logger: Logger, guid: String, resources: Option<PathBuf>) -> Self {
+        let results = model
+            .variables()
             .iter()
-            .filter(|v| matches!(v.field, Field::Real(_)) && matches!(v.causality, Causality::Output | Causality::CalculatedParameter))
+            .enumerate()
+            .filter(|(_, v)| {
+                v.field.kind() == Kind::Real && matches!(v.causality, Causality::Output | Causality::CalculatedParameter)
+            })
+            .map(|(k, _)| k)
             .collect();
         Instance {
-            magic: MAGIC,
-            current: Snapshot::start(),
+            model,
+            phase: Phase::Instantiated,
+            time: 0.0,
+            stop_time: None,
+            terminated: false,
+            dirty: true,
             logger,
             guid,
             resources,
@@ -117,33 +109,27 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    pub fn is_valid(&self) -> bool {
-        self.magic == MAGIC
-    }
-
     pub fn phase(&self) -> Phase {
-        self.current.phase
+        self.phase
     }
 
     pub fn model(&self) -> &M {
-        &self.current.model
+        &self.model
     }
 
     pub fn time(&self) -> f64 {
-        self.current.time
+        self.time
     }
 
     /// Runs one fmi2 function body: checks the state, logs the call, and
     /// turns an error into fmi2Error with a message naming the function.
     pub fn call(&mut self, function: &str, mask: u8, body: impl FnOnce(&mut Self) -> Outcome) -> Status {
         if self.logger.is_enabled(Category::Calls) {
-            self.logger.log(Category::Calls, &format!("{function} (state {:?})", self.current.phase));
+            self.logger.log(Category::Calls, &format!("{function} (state {:?})", self.phase));
         }
-        if mask & self.current.phase.bit() == 0 {
-            self.logger.log(
-                Category::Error,
-                &format!("{function}: illegal call sequence: not allowed in state {:?}", self.current.phase),
-            );
+        if mask & self.phase.bit() == 0 {
+            self.logger
+                .log(Category::Error, &format!("{function}: illegal call sequence: not allowed in state {:?}", self.phase));
             return Status::Error;
         }
         match body(self) {
@@ -156,7 +142,7 @@ impl<M: Model> Instance<M> {
     /// after fmi2Error.
     pub fn fail(&mut self, function: &str, message: &str) -> Status {
         self.logger.log(Category::Error, &format!("{function}: {message}"));
-        self.current.phase = Phase::Error;
+        self.phase = Phase::Error;
         Status::Error
     }
 
@@ -168,8 +154,8 @@ impl<M: Model> Instance<M> {
     }
 
     fn context(&mut self) -> (&mut M, Context<'_>) {
-        let ctx = Context { logger: &mut self.logger, resources: self.resources.as_deref(), time: self.current.time };
-        (&mut self.current.model, ctx)
+        let ctx = Context { logger: &mut self.logger, resources: self.resources.as_deref(), time: self.time };
+        (&mut self.model, ctx)
     }
 
     // ----- set-up and initialization -------------------------------------
@@ -179,90 +165,136 @@ impl<M: Model> Instance<M> {
             return Err(format!("startTime {start_time} is not finite"));
         }
         if let Some(stop) = stop_time {
-            if !(stop >= start_time) {
+            if stop.is_nan() || stop < start_time {
                 return Err(format!("stopTime {stop} lies before startTime {start_time}"));
             }
         }
-        self.current.time = start_time;
-        self.current.stop_time = stop_time;
+        self.time = start_time;
+        self.stop_time = stop_time;
         Ok(Status::Ok)
     }
 
     pub fn enter_initialization(&mut self) -> Outcome {
-        self.current.phase = Phase::InitializationMode;
-        self.current.dirty = true;
+        self.phase = Phase::InitializationMode;
+        self.dirty = true;
         Ok(Status::Ok)
     }
 
     pub fn exit_initialization(&mut self) -> Outcome {
         self.initialize_now()?;
-        self.current.phase = Phase::StepComplete;
+        self.phase = Phase::StepComplete;
         Ok(Status::Ok)
     }
 
     /// Checks every parameter, then lets the model compute its initial state.
     fn initialize_now(&mut self) -> Result<(), String> {
-        check_parameters(&mut self.current.model)?;
+        self.check_parameters()?;
         let (model, mut ctx) = self.context();
         model.initialize(&mut ctx)?;
-        check_results(&self.results, &mut self.current.model)?;
-        self.current.dirty = false;
+        self.check_results()?;
+        self.dirty = false;
         Ok(())
     }
 
     pub fn terminate(&mut self) -> Outcome {
-        self.current.phase = Phase::Terminated;
+        let (model, mut ctx) = self.context();
+        model.terminate(&mut ctx)?;
+        self.phase = Phase::Terminated;
         Ok(Status::Ok)
     }
 
     pub fn reset(&mut self) -> Outcome {
-        self.current = Snapshot::start();
+        let (model, mut ctx) = self.context();
+        model.reset(&mut ctx)?;
+        self.phase = Phase::Instantiated;
+        self.time = 0.0;
+        self.stop_time = None;
+        self.terminated = false;
+        self.dirty = true;
         Ok(Status::Ok)
     }
 
     // ----- values --------------------------------------------------------
 
-    fn variable(vr: u32) -> Result<&'static Variable<M>, String> {
-        let table = M::variables();
+    /// The table entry of `vr` (not `time`): its position and field.
+    fn field(&self, vr: u32) -> Result<(usize, Field<M>), String> {
+        let table = self.model.variables();
         if vr == 0 {
             return Err("value reference 0 is the independent variable \"time\", which cannot be set".into());
         }
-        table.get(vr as usize - 1).ok_or_else(|| {
-            format!("unknown value reference {vr}; this FMU's value references are 0..={}", table.len())
-        })
+        match table.get(vr as usize - 1) {
+            Some(var) => Ok((vr as usize - 1, var.field)),
+            None => Err(format!("unknown value reference {vr}; this FMU's value references are 0..={}", table.len())),
+        }
+    }
+
+    fn variable(&self, k: usize) -> &Variable<M> {
+        &self.model.variables()[k]
     }
 
     /// In Initialization Mode, values read after a change are recomputed.
     fn refresh(&mut self) -> Result<(), String> {
-        if self.current.phase == Phase::InitializationMode && self.current.dirty {
+        if self.phase == Phase::InitializationMode && self.dirty {
             self.initialize_now()?;
         }
         Ok(())
     }
 
+    fn read(&mut self, field: Field<M>) -> Value {
+        match field {
+            Field::Real(f) => Value::Real(*f(&mut self.model)),
+            Field::Integer { get, .. } => Value::Integer(get(&self.model)),
+            Field::Boolean(f) => Value::Boolean(*f(&mut self.model)),
+            Field::String(f) => Value::String(f(&mut self.model).clone()),
+            Field::Slot(kind, k) => {
+                let slots = self.model.slots();
+                match kind {
+                    Kind::Real => Value::Real(slots.reals[k]),
+                    Kind::Integer => Value::Integer(slots.integers[k]),
+                    Kind::Boolean => Value::Boolean(slots.booleans[k]),
+                    Kind::String => Value::String(slots.strings[k].clone()),
+                }
+            }
+        }
+    }
+
+    fn real(&mut self, vr: u32) -> Result<f64, String> {
+        if vr == 0 {
+            return Ok(self.time);
+        }
+        let (k, field) = self.field(vr)?;
+        match field {
+            Field::Real(f) => Ok(*f(&mut self.model)),
+            Field::Slot(Kind::Real, slot) => Ok(self.model.slots().reals[slot]),
+            _ => Err(self.wrong_type(k, vr, Kind::Real)),
+        }
+    }
+
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Outcome {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
-            if *vr == 0 {
-                *out = self.current.time;
-                continue;
-            }
-            let var = Self::variable(*vr)?;
-            match var.field {
-                Field::Real(f) => *out = *f(&mut self.current.model),
-                _ => return Err(wrong_type(var, *vr, "Real")),
-            }
+            *out = self.real(*vr)?;
         }
         Ok(Status::Ok)
+    }
+
+    fn readable(&self, vr: u32, kind: Kind) -> Result<Field<M>, String> {
+        if vr == 0 {
+            return Err(format!("value reference 0 is the Real variable \"time\", not a {}", kind.as_str()));
+        }
+        let (k, field) = self.field(vr)?;
+        if field.kind() != kind {
+            return Err(self.wrong_type(k, vr, kind));
+        }
+        Ok(field)
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Outcome {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
-            let var = Self::readable(*vr)?;
-            match var.field {
-                Field::Integer(f) => *out = *f(&mut self.current.model),
-                _ => return Err(wrong_type(var, *vr, "Integer")),
+            let field = self.readable(*vr, Kind::Integer)?;
+            if let Value::Integer(v) = self.read(field) {
+                *out = v;
             }
         }
         Ok(Status::Ok)
@@ -271,10 +303,9 @@ impl<M: Model> Instance<M> {
     pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Outcome {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
-            let var = Self::readable(*vr)?;
-            match var.field {
-                Field::Boolean(f) => *out = *f(&mut self.current.model),
-                _ => return Err(wrong_type(var, *vr, "Boolean")),
+            let field = self.readable(*vr, Kind::Boolean)?;
+            if let Value::Boolean(v) = self.read(field) {
+                *out = v;
             }
         }
         Ok(Status::Ok)
@@ -285,29 +316,19 @@ impl<M: Model> Instance<M> {
         self.refresh()?;
         self.strings.clear();
         for vr in vrs {
-            let var = Self::readable(*vr)?;
-            match var.field {
-                Field::String(f) => {
-                    let text = f(&mut self.current.model).replace('\0', " ");
-                    self.strings.push(CString::new(text).unwrap_or_default());
-                }
-                _ => return Err(wrong_type(var, *vr, "String")),
+            let field = self.readable(*vr, Kind::String)?;
+            if let Value::String(text) = self.read(field) {
+                self.strings.push(CString::new(text.replace('\0', " ")).unwrap_or_default());
             }
         }
         Ok(&self.strings)
     }
 
-    fn readable(vr: u32) -> Result<&'static Variable<M>, String> {
-        if vr == 0 {
-            return Err("value reference 0 is the Real variable \"time\"".into());
-        }
-        Self::variable(vr)
-    }
-
-    /// Checks that `var` may be written now.
-    fn writable(&self, vr: u32) -> Result<&'static Variable<M>, String> {
-        let var = Self::variable(vr)?;
-        let initializing = matches!(self.current.phase, Phase::Instantiated | Phase::InitializationMode);
+    /// Checks that `vr` may be written now with a value of `kind`.
+    fn writable(&self, vr: u32, kind: Kind) -> Result<(usize, Field<M>), String> {
+        let (k, field) = self.field(vr)?;
+        let var = self.variable(k);
+        let initializing = matches!(self.phase, Phase::Instantiated | Phase::InitializationMode);
         if !var.settable(initializing) {
             let when = if var.causality == Causality::Parameter { " after initialization" } else { "" };
             return Err(format!(
@@ -316,80 +337,104 @@ impl<M: Model> Instance<M> {
                 var.causality.as_str()
             ));
         }
-        Ok(var)
+        if field.kind() != kind {
+            return Err(self.wrong_type(k, vr, kind));
+        }
+        Ok((k, field))
     }
 
-    fn mark_changed(&mut self) {
-        self.current.dirty = true;
+    /// A value outside the variable's range is refused when it is set.
+    fn in_range(&self, k: usize, value: f64) -> Result<(), String> {
+        let var = self.variable(k);
+        match var.range.violation(value) {
+            Some(reason) => Err(format!("refused {value} for {} \"{}\": it {reason}", var.causality.as_str(), var.name)),
+            None => Ok(()),
+        }
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
         for (vr, value) in vrs.iter().zip(values) {
-            let var = self.writable(*vr)?;
-            let Field::Real(f) = var.field else { return Err(wrong_type(var, *vr, "Real")) };
+            let (k, field) = self.writable(*vr, Kind::Real)?;
             if !value.is_finite() {
-                return Err(format!("refused {value} for variable \"{}\": values must be finite", var.name));
+                return Err(format!("refused {value} for variable \"{}\": values must be finite", self.variable(k).name));
             }
-            *f(&mut self.current.model) = *value;
+            match field {
+                Field::Real(f) => *f(&mut self.model) = *value,
+                Field::Slot(_, slot) => self.model.slots().reals[slot] = *value,
+                _ => unreachable!("writable checked the kind"),
+            }
         }
-        self.mark_changed();
+        self.dirty = true;
         Ok(Status::Ok)
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
         for (vr, value) in vrs.iter().zip(values) {
-            let var = self.writable(*vr)?;
-            let Field::Integer(f) = var.field else { return Err(wrong_type(var, *vr, "Integer")) };
-            *f(&mut self.current.model) = *value;
+            let (k, field) = self.writable(*vr, Kind::Integer)?;
+            self.in_range(k, *value as f64)?;
+            match field {
+                Field::Integer { set, .. } => set(&mut self.model, *value),
+                Field::Slot(_, slot) => self.model.slots().integers[slot] = *value,
+                _ => unreachable!("writable checked the kind"),
+            }
         }
-        self.mark_changed();
+        self.dirty = true;
         Ok(Status::Ok)
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Outcome {
         for (vr, value) in vrs.iter().zip(values) {
-            let var = self.writable(*vr)?;
-            let Field::Boolean(f) = var.field else { return Err(wrong_type(var, *vr, "Boolean")) };
-            *f(&mut self.current.model) = *value;
+            match self.writable(*vr, Kind::Boolean)?.1 {
+                Field::Boolean(f) => *f(&mut self.model) = *value,
+                Field::Slot(_, slot) => self.model.slots().booleans[slot] = *value,
+                _ => unreachable!("writable checked the kind"),
+            }
         }
-        self.mark_changed();
+        self.dirty = true;
         Ok(Status::Ok)
     }
 
     pub fn set_string(&mut self, vrs: &[u32], values: &[String]) -> Outcome {
         for (vr, value) in vrs.iter().zip(values) {
-            let var = self.writable(*vr)?;
-            let Field::String(f) = var.field else { return Err(wrong_type(var, *vr, "String")) };
-            f(&mut self.current.model).clone_from(value);
+            match self.writable(*vr, Kind::String)?.1 {
+                Field::String(f) => f(&mut self.model).clone_from(value),
+                Field::Slot(_, slot) => self.model.slots().strings[slot].clone_from(value),
+                _ => unreachable!("writable checked the kind"),
+            }
         }
-        self.mark_changed();
+        self.dirty = true;
         Ok(Status::Ok)
+    }
+
+    fn wrong_type(&self, k: usize, vr: u32, wanted: Kind) -> String {
+        let var = self.variable(k);
+        format!("value reference {vr} is the {} variable \"{}\", not a {}", var.field.kind().as_str(), var.name, wanted.as_str())
     }
 
     // ----- stepping ------------------------------------------------------
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
-        if !(h > 0.0) || !h.is_finite() {
+        if h.is_nan() || h <= 0.0 || h.is_infinite() {
             return Err(format!("communicationStepSize {h} must be positive and finite"));
         }
-        let now = self.current.time;
+        let now = self.time;
         if !t.is_finite() || (t - now).abs() > TIME_TOLERANCE * now.abs().max(h) {
             return Err(format!("currentCommunicationPoint {t} does not match the FMU's time {now}"));
         }
-        if let Some(stop) = self.current.stop_time {
+        if let Some(stop) = self.stop_time {
             if t + h > stop + TIME_TOLERANCE * stop.abs().max(h) {
                 return Err(format!("the step to {} goes past the stopTime {stop} set in fmi2SetupExperiment", t + h));
             }
         }
         let (model, mut ctx) = self.context();
         let end = model.do_step(t, h, &mut ctx)?;
-        check_results(&self.results, &mut self.current.model)?;
-        self.current.time = t + h;
+        self.check_results()?;
+        self.time = t + h;
         match end {
             StepEnd::Continue => Ok(Status::Ok),
             StepEnd::Terminate(reason) => {
-                self.current.terminated = true;
-                self.current.phase = Phase::StepFailed;
+                self.terminated = true;
+                self.phase = Phase::StepFailed;
                 self.logger.log(Category::Discard, &format!("fmi2DoStep: the model ends the simulation: {reason}"));
                 Ok(Status::Discard)
             }
@@ -397,21 +442,43 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn last_successful_time(&self) -> f64 {
-        self.current.time
+        self.time
     }
 
     pub fn terminated(&self) -> bool {
-        self.current.terminated
+        self.terminated
     }
 
     // ----- FMU state -----------------------------------------------------
 
-    pub fn snapshot(&self) -> Snapshot<M> {
-        self.current.clone()
+    fn frame(&self) -> Frame {
+        Frame {
+            phase: self.phase as u8,
+            time: self.time,
+            stop_time: self.stop_time,
+            terminated: self.terminated,
+            dirty: self.dirty,
+        }
     }
 
-    pub fn restore(&mut self, snapshot: &Snapshot<M>) {
-        self.current.clone_from(snapshot);
+    pub fn snapshot(&self) -> Result<Saved, String> {
+        let mut model = Vec::new();
+        self.model.save_state(&mut model)?;
+        Ok(Saved { frame: self.frame(), model })
+    }
+
+    /// Takes a saved state; a refused one changes nothing.
+    pub fn restore(&mut self, saved: &Saved) -> Result<(), String> {
+        let phase = *Phase::ALL
+            .get(saved.frame.phase as usize)
+            .ok_or_else(|| format!("the FMU state holds an unknown phase {}", saved.frame.phase))?;
+        self.model.load_state(&saved.model)?;
+        self.phase = phase;
+        self.time = saved.frame.time;
+        self.stop_time = saved.frame.stop_time;
+        self.terminated = saved.frame.terminated;
+        self.dirty = saved.frame.dirty;
+        Ok(())
     }
 
     pub fn register_state(&mut self, address: usize) {
@@ -431,88 +498,64 @@ impl<M: Model> Instance<M> {
         self.states.drain().collect()
     }
 
-    /// Versioned, pointer-free bytes: tag, format version, GUID, the
-    /// model's state layout, then the state.
-    pub fn serialize(&self, snapshot: &Snapshot<M>) -> Result<Vec<u8>, String> {
-        bincode::serialize(&(STATE_TAG, STATE_FORMAT, &self.guid, M::INFO.state_layout, snapshot)).map_err(|e| e.to_string())
+    pub fn serialize(&self, saved: &Saved) -> Vec<u8> {
+        state::write(&self.guid, self.model.info().state_layout, &saved.frame, &saved.model)
     }
 
-    pub fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot<M>, String> {
-        let mut reader = bytes;
-        let (tag, format, guid): ([u8; 8], u32, String) =
-            bincode::deserialize_from(&mut reader).map_err(|_| "the bytes are not a serialized FMU state".to_string())?;
-        if tag != STATE_TAG {
-            return Err("the bytes are not a serialized FMU state".into());
+    /// Reads serialized bytes into a [`Saved`], checking header, checksum,
+    /// GUID, layout and the phase; the model's bytes are checked when the
+    /// state is set.
+    pub fn deserialize(&self, bytes: &[u8]) -> Result<Saved, String> {
+        let (frame, model) = state::read(bytes, &self.guid, self.model.info().state_layout)?;
+        if Phase::ALL.get(frame.phase as usize).is_none() {
+            return Err(format!("serialized FMU state is corrupt: unknown phase {}", frame.phase));
         }
-        if format != STATE_FORMAT {
-            return Err(format!("serialized FMU state has format {format}, this FMU reads format {STATE_FORMAT}"));
-        }
-        if guid != self.guid {
-            return Err(format!("serialized FMU state belongs to GUID {guid}, not {}", self.guid));
-        }
-        let layout: u32 = bincode::deserialize_from(&mut reader).map_err(|e| format!("serialized FMU state is corrupt: {e}"))?;
-        if layout != M::INFO.state_layout {
-            return Err(format!(
-                "serialized FMU state has layout {layout} of the model's state, this binary reads layout {}",
-                M::INFO.state_layout
-            ));
-        }
-        let snapshot: Snapshot<M> =
-            bincode::deserialize_from(&mut reader).map_err(|e| format!("serialized FMU state is corrupt: {e}"))?;
-        if !reader.is_empty() {
-            return Err(format!("serialized FMU state has {} trailing bytes", reader.len()));
-        }
-        Ok(snapshot)
+        Ok(Saved { frame, model: model.to_vec() })
     }
-}
 
-fn wrong_type<M>(var: &Variable<M>, vr: u32, wanted: &str) -> String {
-    format!("value reference {vr} is the {} variable \"{}\", not a {wanted}", var.field.type_name(), var.name)
-}
+    // ----- checks --------------------------------------------------------
 
-/// A model with every start value of its table applied.
-pub fn start_values<M: Model>() -> M {
-    let mut model = M::default();
-    for var in M::variables() {
-        match (&var.field, var.start) {
-            (Field::Real(f), Some(Start::Real(v))) => *f(&mut model) = v,
-            (Field::Integer(f), Some(Start::Integer(v))) => *f(&mut model) = v,
-            (Field::Boolean(f), Some(Start::Boolean(v))) => *f(&mut model) = v,
-            (Field::String(f), Some(Start::String(v))) => *f(&mut model) = v.to_string(),
-            (_, None) => {}
-            (field, Some(start)) => panic!("start {start:?} of \"{}\" does not fit a {}", var.name, field.type_name()),
-        }
-    }
-    model
-}
-
-/// Each parameter against its own range, then the model's joint checks.
-pub fn check_parameters<M: Model>(model: &mut M) -> Result<(), String> {
-    for var in M::variables() {
-        if !matches!(var.causality, Causality::Parameter | Causality::Input) {
-            continue;
-        }
-        let value = match var.field {
-            Field::Real(f) => *f(model),
-            Field::Integer(f) => *f(model) as f64,
-            _ => continue,
-        };
-        if let Some(reason) = var.range.violation(value) {
-            return Err(format!("{} \"{}\" = {value} {reason}", var.causality.as_str(), var.name));
-        }
-    }
-    model.check_parameters()
-}
-
-/// A model that computes a NaN or an infinity has failed.
-fn check_results<M: Model>(results: &[&'static Variable<M>], model: &mut M) -> Result<(), String> {
-    for var in results {
-        if let Field::Real(f) = var.field {
-            let value = *f(model);
-            if !value.is_finite() {
-                return Err(format!("the model computed {value} for \"{}\"", var.name));
+    /// Each parameter and input against its own range, then the model's joint checks.
+    fn check_parameters(&mut self) -> Result<(), String> {
+        for k in 0..self.model.variables().len() {
+            let (causality, field) = {
+                let var = self.variable(k);
+                (var.causality, var.field)
+            };
+            if !matches!(causality, Causality::Parameter | Causality::Input) {
+                continue;
+            }
+            let value = match self.read(field) {
+                Value::Real(x) => x,
+                Value::Integer(i) => i as f64,
+                _ => continue,
+            };
+            let var = self.variable(k);
+            if let Some(reason) = var.range.violation(value) {
+                return Err(format!("{} \"{}\" = {value} {reason}", var.causality.as_str(), var.name));
             }
         }
+        self.model.check_parameters()
     }
-    Ok(())
+
+    /// A model that computes a NaN or an infinity has failed.
+    fn check_results(&mut self) -> Result<(), String> {
+        for i in 0..self.results.len() {
+            let k = self.results[i];
+            let field = self.variable(k).field;
+            if let Value::Real(value) = self.read(field) {
+                if !value.is_finite() {
+                    return Err(format!("the model computed {value} for \"{}\"", self.variable(k).name));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+enum Value {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
 }

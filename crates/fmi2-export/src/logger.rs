@@ -2,7 +2,7 @@
 
 use std::ffi::{c_char, c_void, CString};
 
-use crate::ffi::{Fmi2CallbackLogger, Status};
+use fmi2_sys::{CallbackLogger, Status};
 
 /// The LogCategories every FMU declares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -16,14 +16,8 @@ pub enum Category {
 }
 
 impl Category {
-    pub const ALL: [Category; 6] = [
-        Category::Events,
-        Category::Calls,
-        Category::Warning,
-        Category::Discard,
-        Category::Error,
-        Category::Fatal,
-    ];
+    pub const ALL: [Category; 6] =
+        [Category::Events, Category::Calls, Category::Warning, Category::Discard, Category::Error, Category::Fatal];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -47,7 +41,7 @@ impl Category {
         }
     }
 
-    fn status(self) -> Status {
+    pub fn status(self) -> Status {
         match self {
             Category::Events | Category::Calls => Status::Ok,
             Category::Warning => Status::Warning,
@@ -72,7 +66,7 @@ impl Category {
 
 /// The importer's logger, with our own copy of the instance name.
 pub struct Logger {
-    callback: Option<Fmi2CallbackLogger>,
+    callback: Option<CallbackLogger>,
     environment: *mut c_void,
     instance_name: CString,
     enabled: [bool; Category::ALL.len()],
@@ -82,7 +76,7 @@ pub struct Logger {
 
 impl Logger {
     /// Status categories start enabled; debug categories follow `debug`.
-    pub fn new(callback: Option<Fmi2CallbackLogger>, environment: *mut c_void, instance_name: CString, debug: bool) -> Self {
+    pub fn new(callback: Option<CallbackLogger>, environment: *mut c_void, instance_name: CString, debug: bool) -> Self {
         let mut enabled = [true; Category::ALL.len()];
         for c in Category::ALL {
             if c.is_debug() {
@@ -138,7 +132,7 @@ impl Logger {
             callback(
                 self.environment,
                 self.instance_name.as_ptr(),
-                category.status() as i32,
+                category.status().raw(),
                 category_name.as_ptr(),
                 text.as_ptr() as *const c_char,
             );

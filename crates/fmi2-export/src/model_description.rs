@@ -6,8 +6,8 @@ use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
 use crate::logger::Category;
-use crate::model::Model;
-use crate::variables::{Causality, Field, Start, Variable};
+use crate::model::{Model, StaticModel};
+use crate::variables::{Causality, Kind, Start, Variable};
 
 const GUID_PLACEHOLDER: &str = "{00000000-0000-0000-0000-000000000000}";
 
@@ -52,14 +52,14 @@ pub fn real_text(x: f64) -> String {
 }
 
 /// 1-based indices in ModelVariables: `time` is 1, table entry k is k + 2.
-fn index_of<M: Model>(name: &str) -> Option<usize> {
-    M::variables().iter().position(|v| v.name == name).map(|k| k + 2)
+fn index_of<M>(table: &[Variable<M>], name: &str) -> Option<usize> {
+    table.iter().position(|v| v.name == name).map(|k| k + 2)
 }
 
-fn units_used<M: Model>() -> Vec<&'static str> {
+fn units_used<M>(table: &[Variable<M>]) -> Vec<&str> {
     let mut units = vec!["s"];
-    for v in M::variables() {
-        if let Some(u) = v.unit {
+    for v in table {
+        if let Some(u) = v.unit.as_deref() {
             if !units.contains(&u) {
                 units.push(u);
             }
@@ -69,29 +69,36 @@ fn units_used<M: Model>() -> Vec<&'static str> {
     units
 }
 
-/// The GUID of model `M`.
-pub fn guid<M: Model>() -> String {
-    let text = render::<M>(GUID_PLACEHOLDER);
+/// The GUID of a model: a name-based UUID of its description.
+pub fn guid<M: Model>(model: &M) -> String {
+    let text = render(model, GUID_PLACEHOLDER);
     format!("{{{}}}", uuid::Uuid::new_v5(&uuid::Uuid::NAMESPACE_OID, text.as_bytes()))
 }
 
-/// The complete modelDescription.xml of model `M`.
-pub fn model_description<M: Model>() -> String {
-    render::<M>(&guid::<M>())
+/// The complete modelDescription.xml of a model.
+pub fn model_description<M: Model>(model: &M) -> String {
+    render(model, &guid(model))
 }
 
-fn render<M: Model>(guid: &str) -> String {
+/// The modelDescription.xml of a static model.
+pub fn describe<M: StaticModel>() -> String {
+    model_description(&M::with_start_values())
+}
+
+fn render<M: Model>(model: &M, guid: &str) -> String {
     let mut xml = Xml(Writer::new_with_indent(Vec::new(), b' ', 2));
     xml.0.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None))).unwrap();
-    let info = &M::INFO;
+    let info = model.info();
+    let table = model.variables();
+    let yes_no = |b: bool| if b { "true" } else { "false" };
     xml.open(
         "fmiModelDescription",
         &[
             ("fmiVersion", "2.0"),
-            ("modelName", info.identifier),
+            ("modelName", &info.identifier),
             ("guid", guid),
-            ("description", info.description),
-            ("version", info.version),
+            ("description", &info.description),
+            ("version", &info.version),
             ("generationTool", concat!("fmi2-export ", env!("CARGO_PKG_VERSION"))),
             ("variableNamingConvention", "flat"),
             ("numberOfEventIndicators", "0"),
@@ -100,30 +107,30 @@ fn render<M: Model>(guid: &str) -> String {
     xml.empty(
         "CoSimulation",
         &[
-            ("modelIdentifier", info.identifier),
+            ("modelIdentifier", &info.identifier),
             ("needsExecutionTool", "false"),
-            ("canHandleVariableCommunicationStepSize", "true"),
+            ("canHandleVariableCommunicationStepSize", yes_no(info.can_handle_variable_step)),
             ("canInterpolateInputs", "false"),
             ("maxOutputDerivativeOrder", "0"),
             ("canRunAsynchronuously", "false"),
             ("canBeInstantiatedOnlyOncePerProcess", "false"),
             ("canNotUseMemoryManagementFunctions", "true"),
-            ("canGetAndSetFMUstate", "true"),
-            ("canSerializeFMUstate", "true"),
+            ("canGetAndSetFMUstate", yes_no(info.can_get_and_set_state)),
+            ("canSerializeFMUstate", yes_no(info.can_get_and_set_state)),
             ("providesDirectionalDerivative", "false"),
         ],
     );
 
     xml.open("UnitDefinitions", &[]);
-    for unit in units_used::<M>() {
-        let exponents = base_units(unit).unwrap_or_else(|| panic!("unit \"{unit}\" has no base-unit definition"));
+    for unit in units_used(table) {
+        // A unit of unknown dimension is declared by name only.
+        let Some(exponents) = base_units(unit) else {
+            xml.empty("Unit", &[("name", unit)]);
+            continue;
+        };
         xml.open("Unit", &[("name", unit)]);
-        let attrs: Vec<(&str, String)> = BASE_UNIT_NAMES
-            .iter()
-            .zip(exponents)
-            .filter(|(_, e)| *e != 0)
-            .map(|(n, e)| (*n, e.to_string()))
-            .collect();
+        let attrs: Vec<(&str, String)> =
+            BASE_UNIT_NAMES.iter().zip(exponents).filter(|(_, e)| *e != 0).map(|(n, e)| (*n, e.to_string())).collect();
         let attrs: Vec<(&str, &str)> = attrs.iter().map(|(n, e)| (*n, e.as_str())).collect();
         xml.empty("BaseUnit", &attrs);
         xml.close("Unit");
@@ -139,11 +146,7 @@ fn render<M: Model>(guid: &str) -> String {
     let e = &info.default_experiment;
     xml.empty(
         "DefaultExperiment",
-        &[
-            ("startTime", &real_text(e.start_time)),
-            ("stopTime", &real_text(e.stop_time)),
-            ("stepSize", &real_text(e.step_size)),
-        ],
+        &[("startTime", &real_text(e.start_time)), ("stopTime", &real_text(e.stop_time)), ("stepSize", &real_text(e.step_size))],
     );
 
     xml.open("ModelVariables", &[]);
@@ -159,13 +162,12 @@ fn render<M: Model>(guid: &str) -> String {
     );
     xml.empty("Real", &[("unit", "s")]);
     xml.close("ScalarVariable");
-    for (k, var) in M::variables().iter().enumerate() {
+    for (k, var) in table.iter().enumerate() {
         write_variable(&mut xml, var, k as u32 + 1);
     }
     xml.close("ModelVariables");
 
     xml.open("ModelStructure", &[]);
-    let table = M::variables();
     if table.iter().any(|v| v.causality == Causality::Output) {
         // No direct feedthrough: outputs change only in fmi2DoStep.
         xml.open("Outputs", &[]);
@@ -186,13 +188,10 @@ fn render<M: Model>(guid: &str) -> String {
             match var.initial_dependencies {
                 None => xml.empty("Unknown", &[("index", &index)]),
                 Some(names) => {
-                    let deps = dependency_indices::<M>(var, names);
+                    let deps = dependency_indices(table, var, names);
                     let kinds = vec!["dependent"; deps.len()].join(" ");
                     let deps: Vec<String> = deps.iter().map(usize::to_string).collect();
-                    xml.empty(
-                        "Unknown",
-                        &[("index", &index), ("dependencies", &deps.join(" ")), ("dependenciesKind", &kinds)],
-                    );
+                    xml.empty("Unknown", &[("index", &index), ("dependencies", &deps.join(" ")), ("dependenciesKind", &kinds)]);
                 }
             }
         }
@@ -207,13 +206,13 @@ fn render<M: Model>(guid: &str) -> String {
 
 /// Sorted indices of the knowns a variable depends on; each must be an
 /// input or a parameter of the table.
-fn dependency_indices<M: Model>(var: &Variable<M>, names: &[&str]) -> Vec<usize> {
+fn dependency_indices<M>(table: &[Variable<M>], var: &Variable<M>, names: &[&str]) -> Vec<usize> {
     let mut indices: Vec<usize> = names
         .iter()
         .map(|name| {
-            let index = index_of::<M>(name)
-                .unwrap_or_else(|| panic!("\"{}\" depends on unknown variable \"{name}\"", var.name));
-            let known = &M::variables()[index - 2];
+            let index =
+                index_of(table, name).unwrap_or_else(|| panic!("\"{}\" depends on unknown variable \"{name}\"", var.name));
+            let known = &table[index - 2];
             assert!(
                 matches!(known.causality, Causality::Input | Causality::Parameter),
                 "\"{}\" depends on \"{name}\", which is not an input or parameter",
@@ -229,9 +228,9 @@ fn dependency_indices<M: Model>(var: &Variable<M>, names: &[&str]) -> Vec<usize>
 
 fn write_variable<M>(xml: &mut Xml, var: &Variable<M>, vr: u32) {
     let vr = vr.to_string();
-    let mut attrs = vec![("name", var.name), ("valueReference", vr.as_str())];
+    let mut attrs = vec![("name", var.name.as_ref()), ("valueReference", vr.as_str())];
     if !var.description.is_empty() {
-        attrs.push(("description", var.description));
+        attrs.push(("description", var.description.as_ref()));
     }
     attrs.push(("causality", var.causality.as_str()));
     attrs.push(("variability", var.variability.as_str()));
@@ -240,22 +239,23 @@ fn write_variable<M>(xml: &mut Xml, var: &Variable<M>, vr: u32) {
     }
     xml.open("ScalarVariable", &attrs);
 
-    let start = var.start.map(|s| match s {
-        Start::Real(x) => real_text(x),
+    let start = var.start.as_ref().map(|s| match s {
+        Start::Real(x) => real_text(*x),
         Start::Integer(i) => i.to_string(),
         Start::Boolean(b) => b.to_string(),
         Start::String(s) => s.to_string(),
     });
     let (min, max) = var.range.bounds();
-    let (min, max) = match var.field {
-        Field::Integer(_) => (min.map(|x| (x as i64).to_string()), max.map(|x| (x as i64).to_string())),
+    let kind = var.field.kind();
+    let (min, max) = match kind {
+        Kind::Integer => (min.map(|x| (x as i64).to_string()), max.map(|x| (x as i64).to_string())),
         _ => (min.map(real_text), max.map(real_text)),
     };
     let mut type_attrs: Vec<(&str, &str)> = Vec::new();
-    if let Some(unit) = var.unit {
+    if let Some(unit) = var.unit.as_deref() {
         type_attrs.push(("unit", unit));
     }
-    if matches!(var.field, Field::Real(_) | Field::Integer(_)) {
+    if matches!(kind, Kind::Real | Kind::Integer) {
         if let Some(m) = &min {
             type_attrs.push(("min", m));
         }
@@ -266,7 +266,7 @@ fn write_variable<M>(xml: &mut Xml, var: &Variable<M>, vr: u32) {
     if let Some(s) = &start {
         type_attrs.push(("start", s));
     }
-    xml.empty(var.field.type_name(), &type_attrs);
+    xml.empty(kind.as_str(), &type_attrs);
     xml.close("ScalarVariable");
 }
 
@@ -290,37 +290,17 @@ impl Xml {
     }
 }
 
-/// A short HTML page listing the variables, for the FMU's documentation/.
-pub fn documentation_html<M: Model>() -> String {
-    let escape = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
-    let mut rows = String::new();
-    for (k, v) in M::variables().iter().enumerate() {
-        let start = match v.start {
-            Some(Start::Real(x)) => real_text(x),
-            Some(Start::Integer(i)) => i.to_string(),
-            Some(Start::Boolean(b)) => b.to_string(),
-            Some(Start::String(s)) => escape(s),
-            None => String::new(),
-        };
-        rows.push_str(&format!(
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-            escape(v.name),
-            k + 1,
-            v.field.type_name(),
-            v.causality.as_str(),
-            v.unit.unwrap_or(""),
-            start,
-            escape(v.description)
-        ));
+/// Compares a static model's description with its reviewed copy (the
+/// `xml/` files), for a test in the model's crate.
+pub fn check_reviewed<M: StaticModel>(reviewed: &std::path::Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(reviewed).map_err(|e| format!("{}: {e}", reviewed.display()))?;
+    if text == describe::<M>() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} differs from the modelDescription the code writes; review the change and run \
+             `bash fmu/build.sh --update-xml`",
+            reviewed.display()
+        ))
     }
-    format!(
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{id}</title></head><body>\n\
-         <h1>{id}</h1>\n<p>{desc}</p>\n\
-         <p>FMI 2.0 Co-Simulation. Outputs change only in fmi2DoStep (no direct feedthrough); \
-         all quantities are SI, pressures absolute.</p>\n\
-         <table border=\"1\"><tr><th>name</th><th>value reference</th><th>type</th><th>causality</th>\
-         <th>unit</th><th>start</th><th>description</th></tr>\n{rows}</table>\n</body></html>\n",
-        id = M::INFO.identifier,
-        desc = escape(M::INFO.description),
-    )
 }

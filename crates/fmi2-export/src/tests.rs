@@ -6,7 +6,7 @@ use std::ffi::CString;
 use serde::{Deserialize, Serialize};
 
 use crate::instance::Phase;
-use crate::model_description::{guid, model_description};
+use crate::model_description::{describe, guid};
 use crate::variables::*;
 use crate::*;
 
@@ -22,15 +22,17 @@ struct Integrator {
     y: f64,
 }
 
+type Var = Variable<Integrator>;
+
 static VARIABLES: [Variable<Integrator>; 8] = [
-    parameter("gain", |m: &mut Integrator| &mut m.gain, 2.0).range(Range::Positive).unit("Hz"),
-    parameter("limit", |m: &mut Integrator| &mut m.limit, 100.0),
-    calculated_parameter("double_gain", |m: &mut Integrator| &mut m.double_gain).depends_on(&["gain"]).unit("Hz"),
-    integer_parameter("order", |m: &mut Integrator| &mut m.order, 1, 1, 3),
-    boolean_parameter("enabled", |m: &mut Integrator| &mut m.enabled, true),
-    string_parameter("label", |m: &mut Integrator| &mut m.label, "toy"),
-    input("u", |m: &mut Integrator| &mut m.u, 1.0),
-    output("y", |m: &mut Integrator| &mut m.y).depends_on(&["u", "gain"]),
+    Var::parameter("gain", |m| &mut m.gain, 2.0).range(Range::Positive).unit("Hz"),
+    Var::parameter("limit", |m| &mut m.limit, 100.0),
+    Var::calculated_parameter("double_gain", |m| &mut m.double_gain).depends_on(&["gain"]).unit("Hz"),
+    Var::integer_parameter("order", |m| m.order, |m, v| m.order = v, 1, 1, 3),
+    Var::boolean_parameter("enabled", |m| &mut m.enabled, true),
+    Var::string_parameter("label", |m| &mut m.label, "toy"),
+    Var::input("u", |m| &mut m.u, 1.0),
+    Var::output("y", |m| &mut m.y).depends_on(&["u", "gain"]),
 ];
 
 const VR_GAIN: u32 = 1;
@@ -42,14 +44,14 @@ const VR_LABEL: u32 = 6;
 const VR_U: u32 = 7;
 const VR_Y: u32 = 8;
 
-impl Model for Integrator {
-    const INFO: ModelInfo = ModelInfo {
-        identifier: "integrator",
-        description: "toy integrator",
-        version: "1",
-        default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.1 },
-        state_layout: 1,
-    };
+impl StaticModel for Integrator {
+    const INFO: &'static ModelInfo = &ModelInfo::new(
+        "integrator",
+        "toy integrator",
+        "1",
+        DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.1 },
+        1,
+    );
 
     fn variables() -> &'static [Variable<Self>] {
         &VARIABLES
@@ -80,9 +82,13 @@ impl Model for Integrator {
     }
 }
 
+fn toy_guid() -> String {
+    guid(&Integrator::with_start_values())
+}
+
 fn new_instance() -> Instance<Integrator> {
     let logger = Logger::new(None, std::ptr::null_mut(), CString::new("toy").unwrap(), true);
-    Instance::new(logger, guid::<Integrator>(), None)
+    Instance::new(Integrator::with_start_values(), logger, toy_guid(), None)
 }
 
 fn initialized() -> Instance<Integrator> {
@@ -176,16 +182,14 @@ fn bad_parameters_are_refused_at_exit_initialization() {
         let mut inst = new_instance();
         inst.set_real(&[vr], &[value]).unwrap();
         inst.enter_initialization().unwrap();
-        let status = inst.call("fmi2ExitInitializationMode", crate::instance::allowed::INITIALIZATION, |i| {
-            i.exit_initialization()
-        });
+        let status =
+            inst.call("fmi2ExitInitializationMode", crate::instance::allowed::INITIALIZATION, |i| i.exit_initialization());
         assert_eq!(status, Status::Error);
         assert!(inst.logger.last_message.contains(&format!("\"{name}\"")), "{}", inst.logger.last_message);
     }
     let mut inst = new_instance();
-    inst.set_integer(&[VR_ORDER], &[7]).unwrap();
-    inst.enter_initialization().unwrap();
-    assert!(inst.exit_initialization().unwrap_err().contains("\"order\" = 7 must lie in [1, 3]"));
+    let refused = inst.set_integer(&[VR_ORDER], &[7]).unwrap_err();
+    assert!(refused.contains("refused 7 for parameter \"order\": it must lie in [1, 3]"), "{refused}");
 }
 
 #[test]
@@ -229,8 +233,8 @@ fn restored_and_deserialized_states_continue_bitwise() {
     let mut inst = initialized();
     inst.set_real(&[VR_U], &[0.3]).unwrap();
     step(&mut inst, 0.0, 0.1);
-    let saved = inst.snapshot();
-    let bytes = inst.serialize(&saved).unwrap();
+    let saved = inst.snapshot().unwrap();
+    let bytes = inst.serialize(&saved);
     let run = |inst: &mut Instance<Integrator>| {
         let mut ys = Vec::new();
         let mut t = inst.time();
@@ -242,10 +246,10 @@ fn restored_and_deserialized_states_continue_bitwise() {
         ys
     };
     let first = run(&mut inst);
-    inst.restore(&saved);
+    inst.restore(&saved).unwrap();
     assert_eq!(run(&mut inst), first);
     let decoded = inst.deserialize(&bytes).unwrap();
-    inst.restore(&decoded);
+    inst.restore(&decoded).unwrap();
     assert_eq!(run(&mut inst), first);
 
     assert!(inst.deserialize(&bytes[..bytes.len() - 3]).is_err());
@@ -254,8 +258,8 @@ fn restored_and_deserialized_states_continue_bitwise() {
 
 #[test]
 fn model_description_indices_and_dependencies() {
-    let xml = model_description::<Integrator>();
-    assert!(xml.contains(&format!("guid=\"{}\"", guid::<Integrator>())));
+    let xml = describe::<Integrator>();
+    assert!(xml.contains(&format!("guid=\"{}\"", toy_guid())));
     // time is index 1, so y (vr 8) is index 9, gain index 2, u index 8.
     assert!(xml.contains("<Unknown index=\"9\" dependencies=\"\"/>"), "{xml}");
     assert!(xml.contains("<Unknown index=\"9\" dependencies=\"2 8\" dependenciesKind=\"dependent dependent\"/>"));
@@ -263,12 +267,12 @@ fn model_description_indices_and_dependencies() {
     assert!(xml.contains("<Unit name=\"Hz\">"));
     assert!(xml.contains("name=\"time\" valueReference=\"0\""));
     assert!(xml.contains("<Integer min=\"1\" max=\"3\" start=\"1\"/>"));
-    assert_eq!(guid::<Integrator>(), guid::<Integrator>(), "the GUID is deterministic");
+    assert_eq!(toy_guid(), toy_guid(), "the GUID is deterministic");
 }
 
 #[test]
 fn resource_locations_parse_in_all_file_uri_forms() {
-    use crate::ffi::resource_path;
+    use crate::abi::resource_path;
     use std::path::Path;
     for uri in ["file:///tmp/a%20b/resources", "file:/tmp/a%20b/resources", "file://localhost/tmp/a%20b/resources"] {
         assert_eq!(resource_path(uri).unwrap(), Path::new("/tmp/a b/resources"), "{uri}");
@@ -288,17 +292,29 @@ fn a_step_that_computes_an_infinity_is_an_error() {
 }
 
 #[test]
-fn a_state_of_another_layout_or_format_is_refused() {
-    let inst = initialized();
-    let bytes = inst.serialize(&inst.snapshot()).unwrap();
-    // The header: tag (8), format (4), GUID (8-byte length, then text), layout (4).
-    let guid_end = 12 + 8 + guid::<Integrator>().len();
-    let mut other_layout = bytes.clone();
-    other_layout[guid_end..guid_end + 4].copy_from_slice(&7u32.to_le_bytes());
+fn a_state_of_another_layout_is_refused_and_a_refused_state_changes_nothing() {
+    let mut inst = initialized();
+    let saved = inst.snapshot().unwrap();
+    let bytes = inst.serialize(&saved);
+    let (frame, model) = crate::state::read(&bytes, &toy_guid(), 1).unwrap();
+    let other_layout = crate::state::write(&toy_guid(), 7, &frame, model);
     let refused = inst.deserialize(&other_layout).err().unwrap();
     assert!(refused.contains("has layout 7") && refused.contains("reads layout 1"), "{refused}");
-    let mut other_format = bytes.clone();
-    other_format[8..12].copy_from_slice(&1u32.to_le_bytes());
-    assert!(inst.deserialize(&other_format).err().unwrap().contains("has format 1"));
-    assert!(inst.deserialize(&bytes).is_ok());
+
+    // A model state that decodes but holds a NaN is refused at the set, and
+    // the instance keeps its own state.
+    let mut poisoned = Integrator::with_start_values();
+    poisoned.y = f64::NAN;
+    let mut model_bytes = Vec::new();
+    poisoned.save_state(&mut model_bytes).unwrap();
+    let bad = inst.deserialize(&crate::state::write(&toy_guid(), 1, &frame, &model_bytes)).unwrap();
+    assert!(inst.restore(&bad).unwrap_err().contains("NaN for \"y\""));
+    assert_eq!(real(&mut inst, VR_Y), 0.0);
+    // Model bytes that claim a huge string are refused without allocating it.
+    let mut huge = model_bytes.clone();
+    // gain, limit, double_gain (3 × 8 bytes), order (4), enabled (1), then the label's length.
+    let label_at = 3 * 8 + 4 + 1;
+    huge[label_at..label_at + 8].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    let bad = inst.deserialize(&crate::state::write(&toy_guid(), 1, &frame, &huge)).unwrap();
+    assert!(inst.restore(&bad).unwrap_err().contains("corrupt"));
 }

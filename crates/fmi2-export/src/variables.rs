@@ -1,7 +1,13 @@
-//! The variable table: the one description of a model's interface from which
-//! the C ABI, the start values, the checks and the modelDescription.xml are all
-//! derived. Value references are assigned by position (the independent `time`
+//! The variable table: the one description of a model's interface from
+//! which the C ABI, the start values, the checks and the modelDescription.xml
+//! are all derived. Value references are positions (the independent `time`
 //! is 0, the table's entries are 1, 2, ...), so they cannot drift.
+//!
+//! A static model's table is a `static` array whose accessors point into the
+//! model (`|m| &mut m.params.bore`); a table built at run time (a packed
+//! system) points into the model's own value store instead ([`Field::Slot`]).
+
+use std::borrow::Cow;
 
 /// FMI 2.0 causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,6 +33,7 @@ impl Causality {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Variability {
     Fixed,
+    Tunable,
     Discrete,
     Continuous,
 }
@@ -35,44 +42,81 @@ impl Variability {
     pub fn as_str(self) -> &'static str {
         match self {
             Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
             Variability::Discrete => "discrete",
             Variability::Continuous => "continuous",
         }
     }
 }
 
-/// Accessor to the model field that holds a variable. Plain function
-/// pointers keep the table `static` and the lookups branch-free.
-pub enum Field<M> {
-    Real(fn(&mut M) -> &mut f64),
-    Integer(fn(&mut M) -> &mut i32),
-    Boolean(fn(&mut M) -> &mut bool),
-    String(fn(&mut M) -> &mut String),
+/// The FMI 2.0 value types.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+    String,
 }
 
-impl<M> Field<M> {
-    pub fn type_name(&self) -> &'static str {
+impl Kind {
+    pub fn as_str(self) -> &'static str {
         match self {
-            Field::Real(_) => "Real",
-            Field::Integer(_) => "Integer",
-            Field::Boolean(_) => "Boolean",
-            Field::String(_) => "String",
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+        }
+    }
+}
+
+/// Where a variable's value lives. Plain function pointers keep a static
+/// table `static` and the lookups branch-free. Integers go through a getter
+/// and a setter, so that the model may keep them as an enumeration or a
+/// `usize`; the setter sees only values within the variable's range.
+pub enum Field<M> {
+    Real(fn(&mut M) -> &mut f64),
+    Integer {
+        get: fn(&M) -> i32,
+        set: fn(&mut M, i32),
+    },
+    Boolean(fn(&mut M) -> &mut bool),
+    String(fn(&mut M) -> &mut String),
+    /// Entry k of the model's value store of this kind ([`crate::Model::slots`]).
+    Slot(Kind, usize),
+}
+
+impl<M> Clone for Field<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<M> Copy for Field<M> {}
+
+impl<M> Field<M> {
+    pub fn kind(&self) -> Kind {
+        match self {
+            Field::Real(_) => Kind::Real,
+            Field::Integer { .. } => Kind::Integer,
+            Field::Boolean(_) => Kind::Boolean,
+            Field::String(_) => Kind::String,
+            Field::Slot(kind, _) => *kind,
         }
     }
 }
 
 /// A start value, as written to the modelDescription and applied at
 /// instantiation and reset.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Start {
     Real(f64),
     Integer(i32),
     Boolean(bool),
-    String(&'static str),
+    String(Cow<'static, str>),
 }
 
-/// The values a parameter may take. Checked at fmi2ExitInitializationMode;
-/// inclusive bounds are also written as `min`/`max`.
+/// The values a variable may take. Checked when a value is set and again
+/// at fmi2ExitInitializationMode; inclusive bounds are written as `min`/`max`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Range {
     Any,
@@ -110,41 +154,47 @@ impl Range {
 
 /// One scalar variable of a model.
 pub struct Variable<M> {
-    pub name: &'static str,
+    pub name: Cow<'static, str>,
     pub field: Field<M>,
     pub causality: Causality,
     pub variability: Variability,
     pub start: Option<Start>,
-    pub unit: Option<&'static str>,
-    pub description: &'static str,
+    pub unit: Option<Cow<'static, str>>,
+    pub description: Cow<'static, str>,
     pub range: Range,
     /// For outputs and calculated parameters: the inputs and parameters that
     /// determine the value in Initialization Mode. `None` means "all of them".
     pub initial_dependencies: Option<&'static [&'static str]>,
 }
 
+/// Stores `value` in a const fn, where the old value (a Cow or an Option of
+/// one, here always without heap) cannot be dropped.
+const fn put<T>(slot: &mut T, value: T) {
+    std::mem::forget(std::mem::replace(slot, value));
+}
+
 impl<M> Variable<M> {
-    const fn new(name: &'static str, field: Field<M>, causality: Causality, variability: Variability) -> Self {
+    pub const fn new(name: &'static str, field: Field<M>, causality: Causality, variability: Variability) -> Self {
         Variable {
-            name,
+            name: Cow::Borrowed(name),
             field,
             causality,
             variability,
             start: None,
             unit: None,
-            description: "",
+            description: Cow::Borrowed(""),
             range: Range::Any,
             initial_dependencies: None,
         }
     }
 
     pub const fn unit(mut self, unit: &'static str) -> Self {
-        self.unit = Some(unit);
+        put(&mut self.unit, Some(Cow::Borrowed(unit)));
         self
     }
 
     pub const fn describe(mut self, text: &'static str) -> Self {
-        self.description = text;
+        put(&mut self.description, Cow::Borrowed(text));
         self
     }
 
@@ -178,60 +228,67 @@ impl<M> Variable<M> {
     pub fn settable(&self, initializing: bool) -> bool {
         match self.causality {
             Causality::Input => true,
-            Causality::Parameter => initializing,
+            Causality::Parameter => initializing || self.variability == Variability::Tunable,
             Causality::CalculatedParameter | Causality::Output => false,
         }
     }
 }
 
-/// A Real parameter with a start value.
-pub const fn parameter<M>(name: &'static str, field: fn(&mut M) -> &mut f64, start: f64) -> Variable<M> {
-    let mut v = Variable::new(name, Field::Real(field), Causality::Parameter, Variability::Fixed);
-    v.start = Some(Start::Real(start));
-    v
-}
+/// The constructors a table is written with: `Var::parameter(...)` for
+/// `type Var = Variable<MyModel>`, so that the accessors' closures know
+/// their model.
+impl<M> Variable<M> {
+    /// A Real parameter with a start value.
+    pub const fn parameter(name: &'static str, field: fn(&mut M) -> &mut f64, start: f64) -> Self {
+        let mut v = Self::new(name, Field::Real(field), Causality::Parameter, Variability::Fixed);
+        put(&mut v.start, Some(Start::Real(start)));
+        v
+    }
 
-/// An Integer parameter with a start value and inclusive bounds.
-pub const fn integer_parameter<M>(
-    name: &'static str,
-    field: fn(&mut M) -> &mut i32,
-    start: i32,
-    min: i32,
-    max: i32,
-) -> Variable<M> {
-    let mut v = Variable::new(name, Field::Integer(field), Causality::Parameter, Variability::Fixed);
-    v.start = Some(Start::Integer(start));
-    v.range = Range::Between(min as f64, max as f64);
-    v
-}
+    /// An Integer parameter with a start value and inclusive bounds, read and
+    /// written through `get` and `set` (which sees only values in the bounds).
+    pub const fn integer_parameter(
+        name: &'static str,
+        get: fn(&M) -> i32,
+        set: fn(&mut M, i32),
+        start: i32,
+        min: i32,
+        max: i32,
+    ) -> Self {
+        let mut v = Self::new(name, Field::Integer { get, set }, Causality::Parameter, Variability::Fixed);
+        put(&mut v.start, Some(Start::Integer(start)));
+        v.range = Range::Between(min as f64, max as f64);
+        v
+    }
 
-/// A Boolean parameter with a start value.
-pub const fn boolean_parameter<M>(name: &'static str, field: fn(&mut M) -> &mut bool, start: bool) -> Variable<M> {
-    let mut v = Variable::new(name, Field::Boolean(field), Causality::Parameter, Variability::Fixed);
-    v.start = Some(Start::Boolean(start));
-    v
-}
+    /// A Boolean parameter with a start value.
+    pub const fn boolean_parameter(name: &'static str, field: fn(&mut M) -> &mut bool, start: bool) -> Self {
+        let mut v = Self::new(name, Field::Boolean(field), Causality::Parameter, Variability::Fixed);
+        put(&mut v.start, Some(Start::Boolean(start)));
+        v
+    }
 
-/// A Real parameter the model computes from the others (read-only).
-pub const fn calculated_parameter<M>(name: &'static str, field: fn(&mut M) -> &mut f64) -> Variable<M> {
-    Variable::new(name, Field::Real(field), Causality::CalculatedParameter, Variability::Fixed)
-}
+    /// A Real parameter the model computes from the others (read-only).
+    pub const fn calculated_parameter(name: &'static str, field: fn(&mut M) -> &mut f64) -> Self {
+        Self::new(name, Field::Real(field), Causality::CalculatedParameter, Variability::Fixed)
+    }
 
-/// A continuous Real input with a start value.
-pub const fn input<M>(name: &'static str, field: fn(&mut M) -> &mut f64, start: f64) -> Variable<M> {
-    let mut v = Variable::new(name, Field::Real(field), Causality::Input, Variability::Continuous);
-    v.start = Some(Start::Real(start));
-    v
-}
+    /// A continuous Real input with a start value.
+    pub const fn input(name: &'static str, field: fn(&mut M) -> &mut f64, start: f64) -> Self {
+        let mut v = Self::new(name, Field::Real(field), Causality::Input, Variability::Continuous);
+        put(&mut v.start, Some(Start::Real(start)));
+        v
+    }
 
-/// A continuous Real output, computed by the model.
-pub const fn output<M>(name: &'static str, field: fn(&mut M) -> &mut f64) -> Variable<M> {
-    Variable::new(name, Field::Real(field), Causality::Output, Variability::Continuous)
-}
+    /// A continuous Real output, computed by the model.
+    pub const fn output(name: &'static str, field: fn(&mut M) -> &mut f64) -> Self {
+        Variable::new(name, Field::Real(field), Causality::Output, Variability::Continuous)
+    }
 
-/// A String parameter with a start value.
-pub const fn string_parameter<M>(name: &'static str, field: fn(&mut M) -> &mut String, start: &'static str) -> Variable<M> {
-    let mut v = Variable::new(name, Field::String(field), Causality::Parameter, Variability::Fixed);
-    v.start = Some(Start::String(start));
-    v
+    /// A String parameter with a start value.
+    pub const fn string_parameter(name: &'static str, field: fn(&mut M) -> &mut String, start: &'static str) -> Self {
+        let mut v = Self::new(name, Field::String(field), Causality::Parameter, Variability::Fixed);
+        put(&mut v.start, Some(Start::String(Cow::Borrowed(start))));
+        v
+    }
 }

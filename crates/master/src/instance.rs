@@ -5,24 +5,33 @@ use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::rc::Rc;
 use std::sync::Mutex;
 
-use crate::fmu::{CallbackFunctions, Component, Fmu, VarType};
+use fmi2_sys::{CallbackFunctions, Component, RawStatus, Status};
+
+use crate::fmu::Fmu;
+use crate::value::{Kind, Value};
 use crate::Error;
 
 extern "C" {
-    fn master_logger(env: *mut c_void, instance: *const c_char, status: c_int, category: *const c_char, message: *const c_char, ...);
+    fn master_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: RawStatus,
+        category: *const c_char,
+        message: *const c_char,
+        ...
+    );
 }
 
-const STATUS_NAMES: [&str; 6] = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"];
-
-pub fn status_name(status: c_int) -> &'static str {
-    STATUS_NAMES.get(status as usize).copied().unwrap_or("an unknown status")
+/// "OK", "Error", ...; a value FMI does not define is named as such.
+pub fn status_name(status: RawStatus) -> String {
+    Status::from_raw(status).map_or_else(|| format!("an undefined status {status}"), |s| s.name().to_string())
 }
 
 /// What the logger callback sees as componentEnvironment: one per instance.
 pub struct Environment {
     pub name: String,
     /// Messages at or above this status go to stderr.
-    pub echo_from: c_int,
+    pub echo_from: RawStatus,
     /// Only what an error report quotes is kept, so a chatty FMU costs no memory.
     pub messages: Mutex<LastMessages>,
 }
@@ -42,6 +51,10 @@ impl LastMessages {
 }
 
 /// Called by the C shim with the formatted message.
+///
+/// # Safety
+/// `env` is null or an [`Environment`] of a live instance; the strings are
+/// null or NUL-terminated (the shim passes its own buffer).
 #[no_mangle]
 pub unsafe extern "C" fn master_log_message(
     env: *mut c_void,
@@ -51,9 +64,18 @@ pub unsafe extern "C" fn master_log_message(
     message: *const c_char,
 ) {
     let _ = std::panic::catch_unwind(|| {
-        let text = |p: *const c_char| if p.is_null() { String::new() } else { CStr::from_ptr(p).to_string_lossy().into_owned() };
+        let text = |p: *const c_char| {
+            if p.is_null() {
+                String::new()
+            } else {
+                // SAFETY: not null, and NUL-terminated as the shim guarantees.
+                unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+            }
+        };
         let (instance, category, message) = (text(instance), text(category), text(message));
-        let Some(env) = (env as *const Environment).as_ref() else {
+        // SAFETY: the componentEnvironment we gave is a boxed Environment
+        // that lives as long as its instance.
+        let Some(env) = (unsafe { (env as *const Environment).as_ref() }) else {
             eprintln!("[{instance}] {} {category}: {message}", status_name(status));
             return;
         };
@@ -75,7 +97,7 @@ pub unsafe extern "C" fn master_log_message(
 pub struct CallError {
     pub instance: String,
     pub function: &'static str,
-    pub status: c_int,
+    pub status: RawStatus,
     pub message: Option<String>,
 }
 
@@ -106,10 +128,10 @@ pub struct Instance {
 }
 
 impl Instance {
-    pub fn new(fmu: Rc<Fmu>, name: &str, logging_on: bool, echo_from: c_int) -> Result<Instance, Error> {
+    pub fn new(fmu: Rc<Fmu>, name: &str, logging_on: bool, echo_from: RawStatus) -> Result<Instance, Error> {
         let env = Box::new(Environment { name: name.to_string(), echo_from, messages: Mutex::default() });
         let callbacks = Box::new(CallbackFunctions {
-            logger: master_logger,
+            logger: Some(master_logger),
             allocate_memory: Some(calloc),
             free_memory: Some(free),
             step_finished: None,
@@ -121,16 +143,21 @@ impl Instance {
         // SAFETY: all strings outlive the call; the callbacks and env are
         // boxed and live as long as the instance.
         let component = unsafe {
-            (fmu.library.functions.instantiate)(c_name.as_ptr(), 1, guid.as_ptr(), resources.as_ptr(), &*callbacks, 0, logging_on as c_int)
+            (fmu.library.functions.instantiate)(
+                c_name.as_ptr(),
+                fmi2_sys::CO_SIMULATION,
+                guid.as_ptr(),
+                resources.as_ptr(),
+                &*callbacks,
+                fmi2_sys::FALSE,
+                logging_on as c_int,
+            )
         };
         let mut instance = Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string() };
         if instance.component.is_null() {
             let detail = instance.last_message().map(|m| format!(": {m}")).unwrap_or_default();
             instance.component = std::ptr::null_mut();
-            return Err(Error::new(format!(
-                "{name}: fmi2Instantiate of {} failed{detail}",
-                instance.fmu.path.display()
-            )));
+            return Err(Error::new(format!("{name}: fmi2Instantiate of {} failed{detail}", instance.fmu.path.display())));
         }
         Ok(instance)
     }
@@ -139,114 +166,125 @@ impl Instance {
         self.env.messages.lock().ok()?.explaining()
     }
 
-    fn check(&self, function: &'static str, status: c_int) -> Result<c_int, CallError> {
-        if status <= 1 {
-            Ok(status)
-        } else {
-            Err(CallError { instance: self.name.clone(), function, status, message: self.last_message() })
+    /// OK and Warning pass; anything else, an undefined status included, fails.
+    fn check(&self, function: &'static str, status: RawStatus) -> Result<(), CallError> {
+        match Status::from_raw(status) {
+            Some(Status::Ok | Status::Warning) => Ok(()),
+            _ => Err(CallError { instance: self.name.clone(), function, status, message: self.last_message() }),
         }
     }
 
+    // SAFETY (every call below): `component` is a live instance of this
+    // library (instantiated in `new`, freed only in `drop`), each slice
+    // passed with its length outlives the call, and FMI 2.0 lets the FMU
+    // write only the `n` elements given.
+
     pub fn setup_experiment(&self, start: f64) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
-        self.check("fmi2SetupExperiment", unsafe { (f.setup_experiment)(self.component, 0, 0.0, start, 0, 0.0) })?;
-        Ok(())
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        self.check("fmi2SetupExperiment", unsafe {
+            (f.setup_experiment)(self.component, fmi2_sys::FALSE, 0.0, start, fmi2_sys::FALSE, 0.0)
+        })
     }
 
     pub fn enter_initialization_mode(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
-        self.check("fmi2EnterInitializationMode", unsafe { (f.enter_initialization_mode)(self.component) })?;
-        Ok(())
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        self.check("fmi2EnterInitializationMode", unsafe { (f.enter_initialization_mode)(self.component) })
     }
 
     pub fn exit_initialization_mode(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
-        self.check("fmi2ExitInitializationMode", unsafe { (f.exit_initialization_mode)(self.component) })?;
-        Ok(())
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        self.check("fmi2ExitInitializationMode", unsafe { (f.exit_initialization_mode)(self.component) })
     }
 
     pub fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), CallError> {
+        assert_eq!(vrs.len(), out.len());
         let f = &self.fmu.library.functions;
-        self.check("fmi2GetReal", unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) })?;
-        Ok(())
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        self.check("fmi2GetReal", unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) })
     }
 
     pub fn set_real(&self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
+        assert_eq!(vrs.len(), values.len());
         let f = &self.fmu.library.functions;
-        self.check("fmi2SetReal", unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) })?;
-        Ok(())
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        self.check("fmi2SetReal", unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) })
     }
 
-    /// Reads one variable of any type as f64 (Booleans as 0/1).
-    pub fn get_value(&self, vr: u32, ty: VarType) -> Result<f64, CallError> {
+    /// Reads one Real, Integer or Boolean variable as f64 (Booleans as 0/1).
+    pub fn get_number(&self, vr: u32, kind: Kind) -> Result<f64, CallError> {
         let f = &self.fmu.library.functions;
-        match ty {
-            VarType::Real => {
+        match kind {
+            Kind::Real => {
                 let mut v = [0.0];
                 self.get_real(&[vr], &mut v)?;
                 Ok(v[0])
             }
-            VarType::Integer => {
+            Kind::Integer => {
                 let mut v = [0];
+                // SAFETY: a live instance; buffers of the lengths given (see the note above).
                 self.check("fmi2GetInteger", unsafe { (f.get_integer)(self.component, &vr, 1, v.as_mut_ptr()) })?;
                 Ok(v[0] as f64)
             }
-            VarType::Boolean => {
+            Kind::Boolean => {
                 let mut v = [0];
+                // SAFETY: a live instance; buffers of the lengths given (see the note above).
                 self.check("fmi2GetBoolean", unsafe { (f.get_boolean)(self.component, &vr, 1, v.as_mut_ptr()) })?;
-                Ok(v[0] as f64)
+                Ok((v[0] != 0) as i32 as f64)
             }
-            VarType::String => Ok(f64::NAN),
+            // System::build refuses String connections and outputs are read as numbers.
+            Kind::String => Ok(f64::NAN),
         }
     }
 
-    /// Sets one Real, Integer or Boolean variable from a value as
-    /// get_value gives it (an Integer rounded, a Boolean true when not 0).
-    pub fn set_value(&self, vr: u32, ty: VarType, value: f64) -> Result<(), CallError> {
+    /// Sets one variable to a typed value, through the setter of its type.
+    pub fn set(&self, vr: u32, value: &Value) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
-        match ty {
-            VarType::Real => self.set_real(&[vr], &[value]),
-            VarType::Integer => {
-                let v = value.round() as c_int;
-                self.check("fmi2SetInteger", unsafe { (f.set_integer)(self.component, &vr, 1, &v) }).map(|_| ())
+        match value {
+            Value::Real(x) => self.set_real(&[vr], &[*x]),
+            // SAFETY: a live instance; buffers of the lengths given (see the note above).
+            Value::Integer(i) => self.check("fmi2SetInteger", unsafe { (f.set_integer)(self.component, &vr, 1, i) }),
+            Value::Boolean(b) => {
+                let v = *b as c_int;
+                // SAFETY: a live instance; buffers of the lengths given (see the note above).
+                self.check("fmi2SetBoolean", unsafe { (f.set_boolean)(self.component, &vr, 1, &v) })
             }
-            VarType::Boolean => {
-                let v = (value != 0.0) as c_int;
-                self.check("fmi2SetBoolean", unsafe { (f.set_boolean)(self.component, &vr, 1, &v) }).map(|_| ())
+            Value::String(text) => {
+                let s = CString::new(text.as_str()).map_err(|_| CallError {
+                    instance: self.name.clone(),
+                    function: "fmi2SetString",
+                    status: Status::Error.raw(),
+                    message: Some("the string holds a NUL character".into()),
+                })?;
+                let p = s.as_ptr();
+                // SAFETY: a live instance; buffers of the lengths given (see the note above).
+                self.check("fmi2SetString", unsafe { (f.set_string)(self.component, &vr, 1, &p) })
             }
-            // System::load refuses String connections.
-            VarType::String => Err(CallError {
-                instance: self.name.clone(),
-                function: "fmi2SetString",
-                status: 3,
-                message: Some("a String variable cannot be set from a number".into()),
-            }),
         }
     }
 
-    /// Sets one variable from its text: a number, or true/false.
-    pub fn set_text(&self, vr: u32, ty: VarType, text: &str) -> Result<(), CallError> {
-        let value = match ty {
-            VarType::Real => text.parse::<f64>().unwrap_or(f64::NAN),
-            VarType::Integer => text.parse::<c_int>().unwrap_or(0) as f64,
-            VarType::Boolean => matches!(text, "true" | "1") as c_int as f64,
-            VarType::String => {
-                let f = &self.fmu.library.functions;
-                let s = CString::new(text).unwrap_or_default();
-                let p = s.as_ptr();
-                return self.check("fmi2SetString", unsafe { (f.set_string)(self.component, &vr, 1, &p) }).map(|_| ());
-            }
-        };
-        self.set_value(vr, ty, value)
+    /// Sets a number read from an output into an input of `kind`: an
+    /// Integer rounded, a Boolean true when not 0.
+    pub fn set_number(&self, vr: u32, kind: Kind, value: f64) -> Result<(), CallError> {
+        match kind {
+            Kind::Real => self.set_real(&[vr], &[value]),
+            Kind::Integer => self.set(vr, &Value::Integer(value.round() as i32)),
+            Kind::Boolean => self.set(vr, &Value::Boolean(value != 0.0)),
+            Kind::String => unreachable!("System::build refuses String connections"),
+        }
     }
 
     pub fn do_step(&self, t: f64, h: f64) -> Result<Step, CallError> {
         let f = &self.fmu.library.functions;
-        let status = unsafe { (f.do_step)(self.component, t, h, 1) };
-        if status == 2 {
-            let mut terminated: c_int = 0;
-            let s = unsafe { (f.get_boolean_status)(self.component, 3, &mut terminated) };
-            if s == 0 && terminated != 0 {
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        let status = unsafe { (f.do_step)(self.component, t, h, fmi2_sys::TRUE) };
+        if Status::from_raw(status) == Some(Status::Discard) {
+            let mut terminated = fmi2_sys::FALSE;
+            // SAFETY: a live instance; buffers of the lengths given (see the note above).
+            let s = unsafe { (f.get_boolean_status)(self.component, fmi2_sys::TERMINATED, &mut terminated) };
+            if Status::from_raw(s) == Some(Status::Ok) && terminated != 0 {
                 return Ok(Step::Terminated);
             }
         }
@@ -255,13 +293,15 @@ impl Instance {
 
     pub fn terminate(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
-        self.check("fmi2Terminate", unsafe { (f.terminate)(self.component) }).map(|_| ())
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        self.check("fmi2Terminate", unsafe { (f.terminate)(self.component) })
     }
 
     /// fmi2Reset: back to the state right after instantiation.
     pub fn reset(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
-        self.check("fmi2Reset", unsafe { (f.reset)(self.component) }).map(|_| ())
+        // SAFETY: a live instance; buffers of the lengths given (see the note above).
+        self.check("fmi2Reset", unsafe { (f.reset)(self.component) })
     }
 }
 
@@ -274,10 +314,14 @@ impl Drop for Instance {
     }
 }
 
+/// fmi2CallbackAllocateMemory.
 unsafe extern "C" fn calloc(n: usize, size: usize) -> *mut c_void {
-    libc::calloc(n, size)
+    // SAFETY: calloc accepts any sizes and returns null on failure.
+    unsafe { libc::calloc(n, size) }
 }
 
+/// fmi2CallbackFreeMemory.
 unsafe extern "C" fn free(p: *mut c_void) {
-    libc::free(p)
+    // SAFETY: the FMU frees only what `calloc` gave it, or null.
+    unsafe { libc::free(p) }
 }

@@ -1,16 +1,23 @@
-//! The bundled co-simulation master: imports any FMI 2.0 Co-Simulation FMU
-//! ([`fmu`], [`instance`]), reads SSP 1.0 systems of them ([`ssp`]), couples
-//! and steps them ([`system`]), and writes results ([`run`], [`plot`]).
+//! The bundled co-simulation engine: a general FMI 2.0 Co-Simulation
+//! importer. A system is read into a typed [`spec::SystemSpec`] (an SSP
+//! `.ssd`/`.ssp`, or one `.fmu`), built into a [`system::System`] of
+//! instances and connections, and run by a [`run::Run`] while
+//! [`observer::Observer`]s watch: the CSV writer ([`results`]), the plotter
+//! ([`plot`]) and a study's [`observer::Metric`]s. The `master` CLI is one
+//! client of it; it knows no particular model.
 
-pub mod experiment;
+pub mod archive;
 pub mod fmu;
 pub mod input;
 pub mod instance;
+pub mod observer;
 pub mod parallel;
 pub mod plot;
+pub mod results;
 pub mod run;
-pub mod ssp;
+pub mod spec;
 pub mod system;
+pub mod value;
 
 /// An error for the user: what went wrong, in words.
 #[derive(Debug, Clone, PartialEq)]

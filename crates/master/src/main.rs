@@ -2,16 +2,22 @@
 //!
 //! `master run <system.ssp|system.ssd|model.fmu> [--stop-time S] [--step H]
 //!   [--param component.variable=value ...] [--input inputs.csv]
-//!   [--output results.csv] [--output-interval DT] [--plot plot.png]`
+//!   [--output results.csv] [--output-interval DT] [--plot plot.png [--plot-vars a,b]]`
 //!
-//! `master inspect <system>` lists components, variables and connections.
+//! `master inspect <system>` lists components, variables and unconnected inputs.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use master::run::{run, Options};
-use master::system::{Ended, Scheme, System};
+use master::observer::{Column, Ended, Flow, Observer};
+use master::plot::Plotter;
+use master::results::CsvWriter;
+use master::run::{Run, Settings};
+use master::spec::Scheme;
+use master::system::System;
+use master::Error;
 
 #[derive(Parser)]
 #[command(name = "master", version, about = "Co-simulation master for FMI 2.0 Co-Simulation FMUs and SSP 1.0 systems")]
@@ -28,8 +34,8 @@ enum Command {
         /// Stop time [s]; default: the system's DefaultExperiment.
         #[arg(long)]
         stop_time: Option<f64>,
-        /// Communication step [s]; default: the SSD's annotation, else the
-        /// smallest DefaultExperiment stepSize of the FMUs.
+        /// Communication step [s]; default: the SSD's org.fmimaster.run
+        /// annotation, else the smallest DefaultExperiment stepSize of the FMUs.
         #[arg(long)]
         step: Option<f64>,
         /// Set a parameter before initialization: component.variable=value.
@@ -38,15 +44,18 @@ enum Command {
         /// Feed unconnected inputs from a CSV (time, component.variable...).
         #[arg(long)]
         input: Option<PathBuf>,
-        /// Results file.
-        #[arg(long, default_value = "results.csv")]
-        output: PathBuf,
+        /// Results file; default: results/<system name>.csv.
+        #[arg(long)]
+        output: Option<PathBuf>,
         /// Time between result rows [s]; default: every step.
         #[arg(long)]
         output_interval: Option<f64>,
-        /// Draw the main signals into a PNG.
+        /// Draw the outputs into a PNG, one panel per unit.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// The variables --plot draws (comma-separated); default: every output.
+        #[arg(long, value_delimiter = ',')]
+        plot_vars: Option<Vec<String>>,
         /// Step in the order of the connection graph instead of Jacobi.
         #[arg(long)]
         gauss_seidel: bool,
@@ -58,108 +67,176 @@ enum Command {
         #[arg(long)]
         debug_logging: bool,
     },
-    /// List the components, their variables and the connections.
+    /// List the components, their variables and the unconnected inputs.
     Inspect { system: PathBuf },
-    /// Run a study: `thesis` is the thesis's matrix of tubes, controllers and frequencies.
-    Experiment {
-        /// The study; only `thesis`.
-        study: String,
-        /// Folder for summary.csv, summary.md and the plots.
-        #[arg(long)]
-        out: PathBuf,
-        /// Folder with rig.ssp and rig-long.ssp.
-        #[arg(long, default_value = "fmu")]
-        systems: PathBuf,
-        /// The equal gain for P, PD and PZ [A/m].
-        #[arg(long, default_value_t = controller_equal_gain())]
-        kp: f64,
-        /// Runs at a time; default: one per core. The results do not depend on it.
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
-        jobs: Option<u32>,
-    },
 }
 
-/// The documented equal gain (the controller FMU's default Kp).
-fn controller_equal_gain() -> f64 {
-    7.5
+/// A progress bar for runs longer than a second.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    steps: u64,
+    began: Instant,
+    shown: bool,
+    seen: u64,
+}
+
+impl Observer for Progress {
+    fn wants(&self, step: u64, _last: bool) -> bool {
+        step.is_multiple_of(256)
+    }
+
+    fn sample(&mut self, t: f64, _: &[f64]) -> Result<Flow, Error> {
+        self.seen += 256;
+        if !self.shown && self.began.elapsed().as_secs_f64() > 1.0 {
+            self.shown = true;
+            self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            self.bar.set_length(self.steps);
+            self.bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% t = {msg} s, {eta} left")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+        }
+        if self.shown {
+            self.bar.set_position(self.seen.min(self.steps));
+            self.bar.set_message(format!("{t:.3}"));
+        }
+        Ok(Flow::Continue)
+    }
+
+    fn finish(&mut self, _: &Ended) -> Result<(), Error> {
+        self.bar.finish_and_clear();
+        Ok(())
+    }
+
+    fn start(&mut self, _: &[Column]) -> Result<(), Error> {
+        self.began = Instant::now();
+        Ok(())
+    }
+}
+
+fn run(cli: RunArgs) -> Result<ExitCode, Error> {
+    let system = System::load(&cli.system, cli.debug_logging, 1)?;
+    let parameters = cli
+        .params
+        .iter()
+        .map(|p| {
+            p.split_once('=')
+                .map(|(t, v)| (t.to_string(), v.to_string()))
+                .ok_or_else(|| Error::new(format!("--param \"{p}\": expected component.variable=value")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let settings = Settings {
+        stop_time: cli.stop_time,
+        step: cli.step,
+        scheme: cli.gauss_seidel.then_some(Scheme::GaussSeidel),
+        threads: cli.threads as usize,
+        parameters,
+        input: cli.input.clone(),
+    };
+    let run = Run::new(&system, &settings)?;
+    let every = match cli.output_interval {
+        None => 1,
+        Some(dt) if dt >= run.step => ((dt / run.step).round() as u64).max(1),
+        Some(dt) => return Err(Error::new(format!("--output-interval {dt} is shorter than the step {}", run.step))),
+    };
+    let output = match &cli.output {
+        Some(path) => path.clone(),
+        None => {
+            std::fs::create_dir_all("results").map_err(|e| Error::new(format!("cannot create results/: {e}")))?;
+            PathBuf::from("results").join(format!("{}.csv", system.name))
+        }
+    };
+    let mut csv = CsvWriter::new(&output, every, run.threads <= 1);
+    let mut progress =
+        Progress { bar: indicatif::ProgressBar::hidden(), steps: run.steps(), began: Instant::now(), shown: false, seen: 0 };
+    let mut plotter = cli.plot.as_ref().map(|path| Plotter::new(path, &system.name, cli.plot_vars.clone()));
+    let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut progress];
+    if let Some(p) = plotter.as_mut() {
+        observers.push(p);
+    }
+    let report = run.execute(&system, &mut observers)?;
+    println!(
+        "simulated {:.6} s in {:.3} s wall time (real-time factor {:.1}), {} steps of {} instances",
+        report.simulated,
+        report.wall,
+        report.simulated / report.wall.max(1e-9),
+        report.steps,
+        system.components.len()
+    );
+    Ok(match report.ended {
+        Ended::Completed | Ended::Stopped { .. } => ExitCode::SUCCESS,
+        Ended::TerminatedBy { instance, time } => {
+            println!("{instance} ended the simulation at t = {time}");
+            ExitCode::SUCCESS
+        }
+        Ended::Failed { time, error } => {
+            eprintln!("master: stopped at t = {time}: {error}; the results so far are in {}", output.display());
+            ExitCode::FAILURE
+        }
+    })
+}
+
+struct RunArgs {
+    system: PathBuf,
+    stop_time: Option<f64>,
+    step: Option<f64>,
+    params: Vec<String>,
+    input: Option<PathBuf>,
+    output: Option<PathBuf>,
+    output_interval: Option<f64>,
+    plot: Option<PathBuf>,
+    plot_vars: Option<Vec<String>>,
+    gauss_seidel: bool,
+    threads: u32,
+    debug_logging: bool,
+}
+
+fn inspect(path: &std::path::Path) -> Result<(), Error> {
+    let sys = System::load(path, false, 3)?;
+    println!("system {} ({} components)", sys.name, sys.components.len());
+    for c in &sys.components {
+        println!("  {} = {}", c.name, c.instance.fmu.path.display());
+        for v in &c.instance.fmu.description.model_variables.variables {
+            println!("    {:<20} {:<20} {}", v.name, v.causality(), v.kind().as_str());
+        }
+    }
+    println!("unconnected inputs: {}", sys.free_inputs().join(", "));
+    Ok(())
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match cli.command {
-        Command::Run { system, stop_time, step, params, input, output, output_interval, plot, gauss_seidel, threads, debug_logging } => {
-            if gauss_seidel && threads > 1 {
-                eprintln!("master: --threads needs the Jacobi scheme: Gauss-Seidel steps one instance after another");
-                return ExitCode::FAILURE;
-            }
-            let options = Options {
-                system,
-                stop_time,
-                step,
-                params,
-                input,
-                output: output.clone(),
-                output_interval,
-                plot,
-                scheme: if gauss_seidel { Scheme::GaussSeidel } else { Scheme::Jacobi },
-                threads: threads as usize,
-                logging_on: debug_logging,
-                progress: true,
-            };
-            match run(&options) {
-                Err(e) => {
-                    eprintln!("master: {e}");
-                    ExitCode::FAILURE
-                }
-                Ok(summary) => {
-                    println!("{}", summary.line());
-                    match summary.ended {
-                        Ended::Completed => ExitCode::SUCCESS,
-                        Ended::TerminatedBy { instance, time } => {
-                            println!("{instance} ended the simulation at t = {time}");
-                            ExitCode::SUCCESS
-                        }
-                        Ended::Failed { time, error } => {
-                            eprintln!("master: stopped at t = {time}: {error}; the results so far are in {}", output.display());
-                            ExitCode::FAILURE
-                        }
-                    }
-                }
-            }
-        }
-        Command::Experiment { study, out, systems, kp, jobs } => {
-            if study != "thesis" {
-                eprintln!("master: unknown study \"{study}\"; the studies are: thesis");
-                return ExitCode::FAILURE;
-            }
-            let jobs = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
-            match master::experiment::thesis(&systems, &out, kp, jobs) {
-                Ok(results) => {
-                    println!("{} cases; wrote {}/summary.csv, summary.md, tracking.png, errors.png, efficiency.png", results.len(), out.display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("master: {e}");
-                    ExitCode::FAILURE
-                }
-            }
-        }
-        Command::Inspect { system } => match System::load(&system, false, 3) {
-            Err(e) => {
-                eprintln!("master: {e}");
-                ExitCode::FAILURE
-            }
-            Ok(sys) => {
-                println!("system {} ({} components)", sys.name, sys.components.len());
-                for c in &sys.components {
-                    println!("  {} = {}", c.name, c.instance.fmu.path.display());
-                    for v in &c.instance.fmu.description.model_variables.variables {
-                        println!("    {:<20} {:<20} {:?}", v.name, v.causality(), v.var_type());
-                    }
-                }
-                println!("unconnected inputs: {}", sys.free_inputs().join(", "));
-                ExitCode::SUCCESS
-            }
-        },
-    }
+    let result = match Cli::parse().command {
+        Command::Run {
+            system,
+            stop_time,
+            step,
+            params,
+            input,
+            output,
+            output_interval,
+            plot,
+            plot_vars,
+            gauss_seidel,
+            threads,
+            debug_logging,
+        } => run(RunArgs {
+            system,
+            stop_time,
+            step,
+            params,
+            input,
+            output,
+            output_interval,
+            plot,
+            plot_vars,
+            gauss_seidel,
+            threads,
+            debug_logging,
+        }),
+        Command::Inspect { system } => inspect(&system).map(|()| ExitCode::SUCCESS),
+    };
+    result.unwrap_or_else(|e| {
+        eprintln!("master: {e}");
+        ExitCode::FAILURE
+    })
 }

@@ -17,8 +17,7 @@ use std::sync::Mutex;
 use std::thread::{Scope, ScopedJoinHandle};
 use std::time::Instant;
 
-use crate::instance::{CallError, Step};
-use crate::system::Component;
+use crate::instance::{CallError, Instance, Step};
 
 /// Untimed steps, then the first timed window; later windows of
 /// `WINDOW` steps start every `PERIOD` steps.
@@ -28,18 +27,23 @@ const WINDOW: u64 = 16;
 const PERIOD: u64 = 4096;
 const QUIT: u64 = u64::MAX;
 
-/// The components, shared with the workers.
-struct Components<'a>(&'a [Component]);
+/// The instances, shared with the workers. An [`Instance`] is not `Sync`:
+/// it holds an `Rc` of its FMU and a raw component pointer.
+struct Instances<'a>(Vec<&'a Instance>);
 
-// SAFETY: an instance is called from one thread at a time: a worker calls
-// only the instances of its group, and only between the start of a step
-// (`epoch`, release/acquire) and its report (`done`, release/acquire);
-// the calling thread touches them only outside that window, or its own
-// group. While the team runs nothing clones or drops the instances' `Rc`s.
-unsafe impl Sync for Components<'_> {}
+// SAFETY: the workers only call `Instance::do_step`, which touches the
+// instance's component and its own logger environment (a Mutex), never the
+// `Rc`: nothing clones or drops an instance's `Rc` while the team runs
+// (the team borrows the instances for its whole life). An instance is
+// called from one thread at a time: a worker calls only the instances of
+// its group, and only between the start of a step (`epoch`,
+// release/acquire) and its report (`done`, release/acquire); the calling
+// thread touches them only outside that window, or its own group. FMI 2.0
+// allows different instances on different threads.
+unsafe impl Sync for Instances<'_> {}
 
 pub struct Board<'a> {
-    components: Components<'a>,
+    instances: Instances<'a>,
     /// Bumped to start a step; QUIT ends the workers.
     epoch: AtomicU64,
     time: AtomicU64,
@@ -86,7 +90,7 @@ fn wait<T>(mut ready: impl FnMut() -> Option<T>) -> T {
 impl<'scope, 'a: 'scope> Team<'scope, 'a> {
     /// Starts `threads − 1` workers in `scope`, on a board from [`Team::board`].
     pub fn start<'env>(scope: &'scope Scope<'scope, 'env>, board: &'scope Board<'a>, threads: usize) -> Self {
-        let threads = threads.clamp(1, board.components.0.len().max(1));
+        let threads = threads.clamp(1, board.instances.0.len().max(1));
         let workers = (1..threads)
             .map(|w| {
                 scope.spawn(move || {
@@ -97,9 +101,12 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
                             return;
                         }
                         seen = epoch;
-                        let (t, h) = (f64::from_bits(board.time.load(Ordering::Relaxed)), f64::from_bits(board.step.load(Ordering::Relaxed)));
+                        let (t, h) = (
+                            f64::from_bits(board.time.load(Ordering::Relaxed)),
+                            f64::from_bits(board.step.load(Ordering::Relaxed)),
+                        );
                         for &c in board.groups[w].lock().unwrap_or_else(|e| e.into_inner()).iter() {
-                            let result = board.components.0[c].instance.do_step(t, h);
+                            let result = board.instances.0[c].do_step(t, h);
                             *board.results[c].lock().unwrap_or_else(|e| e.into_inner()) = result;
                         }
                         board.done.fetch_add(1, Ordering::Release);
@@ -107,7 +114,7 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
                 })
             })
             .collect();
-        let n = board.components.0.len();
+        let n = board.instances.0.len();
         Team {
             board,
             threads,
@@ -121,30 +128,36 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
         }
     }
 
-    /// The shared state of a team over these components.
-    pub fn board(components: &'a [Component]) -> Board<'a> {
+    /// The shared state of a team over these instances.
+    pub fn board(instances: Vec<&'a Instance>) -> Board<'a> {
+        let n = instances.len();
         Board {
-            components: Components(components),
+            instances: Instances(instances),
             epoch: AtomicU64::new(0),
             time: AtomicU64::new(0),
             step: AtomicU64::new(0),
             done: AtomicUsize::new(0),
-            groups: components.iter().map(|_| Mutex::new(Vec::with_capacity(components.len()))).collect(),
-            results: components.iter().map(|_| Mutex::new(Ok(Step::Done))).collect(),
+            groups: (0..n).map(|_| Mutex::new(Vec::with_capacity(n))).collect(),
+            results: (0..n).map(|_| Mutex::new(Ok(Step::Done))).collect(),
         }
     }
 
     /// Every instance's doStep from t over h; the results in component order.
-    pub fn step(&mut self, t: f64, h: f64, mut each: impl FnMut(usize, Result<Step, CallError>) -> Result<(), CallError>) -> Result<(), CallError> {
+    pub fn step(
+        &mut self,
+        t: f64,
+        h: f64,
+        mut each: impl FnMut(usize, Result<Step, CallError>) -> Result<(), CallError>,
+    ) -> Result<(), CallError> {
         let board = self.board;
-        let components = board.components.0;
+        let instances = &board.instances.0;
         let k = self.steps;
         self.steps += 1;
         let timed = (WARM_UP_STEPS..FIRST_WINDOW_END).contains(&k) || (k >= PERIOD && k % PERIOD < WINDOW);
         if k < FIRST_WINDOW_END || timed || self.threads == 1 {
-            for (c, component) in components.iter().enumerate() {
+            for (c, instance) in instances.iter().enumerate() {
                 let began = Instant::now();
-                let result = component.instance.do_step(t, h);
+                let result = instance.do_step(t, h);
                 if timed {
                     self.samples[c].push(began.elapsed().as_secs_f64());
                 }
@@ -161,7 +174,7 @@ impl<'scope, 'a: 'scope> Team<'scope, 'a> {
         let next = board.epoch.load(Ordering::Relaxed) + 1;
         board.epoch.store(next, Ordering::Release);
         for &c in board.groups[0].lock().unwrap_or_else(|e| e.into_inner()).iter() {
-            *board.results[c].lock().unwrap_or_else(|e| e.into_inner()) = components[c].instance.do_step(t, h);
+            *board.results[c].lock().unwrap_or_else(|e| e.into_inner()) = instances[c].do_step(t, h);
         }
         let workers = self.threads - 1;
         wait(|| (board.done.load(Ordering::Acquire) == workers).then_some(()));

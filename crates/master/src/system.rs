@@ -1,53 +1,83 @@
-//! A system of FMU instances: loaded from an `.ssp`, an `.ssd` or a single
-//! `.fmu`, parameterized, initialized by propagating outputs to inputs, and
-//! stepped with a fixed communication step, Jacobi or Gauss-Seidel.
+//! A system of FMU instances, built from a [`SystemSpec`]: its components,
+//! their connections (batched into plans: one fmi2GetReal per source and
+//! one fmi2SetReal per target), its parameter bindings as typed values,
+//! initialization by propagating outputs to inputs until nothing changes,
+//! and one communication step, Jacobi or Gauss-Seidel.
 //!
 //! Jacobi (the default) gives every instance the outputs of the last
 //! communication point, then steps them all: the right scheme for
-//! transmission-line (TLM) coupling, which the tubes' lag compensation
-//! assumes. Gauss-Seidel steps instances in the order of the connection
-//! graph, each seeing the outputs its predecessors just computed; use it
-//! for signal chains without such compensation (and set the tubes'
-//! `lag_compensation = false` if it is used on the rig).
+//! transmission-line (TLM) coupling with lag compensation. Gauss-Seidel
+//! steps instances in the order of the connection graph, each seeing the
+//! outputs its predecessors just computed.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::rc::Rc;
 
-use crate::fmu::{unpack, Fmu, ScalarVariable, Unpacked, VarType};
-use crate::input::InputTable;
+use crate::archive::{unpack, Unpacked};
+use crate::fmu::{Fmu, ScalarVariable};
 use crate::instance::{CallError, Instance, Step};
 use crate::parallel::Team;
-use crate::ssp::{parse_ssd, Ssd};
+use crate::spec::{ComponentSpec, Scheme, SystemSpec};
+use crate::value::{Kind, Value};
 use crate::Error;
 
 /// Most rounds of output-to-input propagation during initialization.
 const INIT_ROUNDS: usize = 100;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Scheme {
-    Jacobi,
-    GaussSeidel,
+/// One recorded output of a component.
+#[derive(Debug, Clone)]
+pub struct Output {
+    pub name: String,
+    pub vr: u32,
+    pub kind: Kind,
+    pub unit: Option<String>,
 }
 
 pub struct Component {
     pub name: String,
     pub instance: Instance,
-    /// Every output of the FMU, in modelDescription order: (name, vr, type).
-    pub outputs: Vec<(String, u32, VarType)>,
+    /// Every output of the FMU, in modelDescription order.
+    pub outputs: Vec<Output>,
     /// Their value references when all are Real, to read them in one call.
     real_outputs: Option<Vec<u32>>,
+}
+
+/// A value to set before initialization, resolved to its instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Binding {
+    pub component: usize,
+    /// `component.variable`.
+    pub name: String,
+    pub vr: u32,
+    pub value: Value,
+}
+
+/// An unconnected input, resolved to its instance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputPort {
+    pub component: usize,
+    pub vr: u32,
 }
 
 #[derive(Debug, Clone, Copy)]
 struct Link {
     from: usize,
     from_vr: u32,
-    from_type: VarType,
+    from_kind: Kind,
     to: usize,
     to_vr: u32,
-    to_type: VarType,
+    to_kind: Kind,
+}
+
+/// What a system proposes for a run when the user says nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Defaults {
+    pub start: Option<f64>,
+    pub stop: Option<f64>,
+    pub step: Option<f64>,
+    pub scheme: Option<Scheme>,
 }
 
 pub struct System {
@@ -59,13 +89,12 @@ pub struct System {
     /// (Jacobi), and the links into each component (Gauss-Seidel).
     plan: RefCell<Plan>,
     plans_into: Vec<RefCell<Plan>>,
-    /// Threads for Jacobi's doSteps (see [`crate::parallel`]); 1 is serial.
-    threads: std::cell::Cell<usize>,
-    bindings: Vec<(usize, String, String)>,
-    pub default_start: Option<f64>,
-    pub default_stop: Option<f64>,
-    pub default_step: Option<f64>,
-    /// Unpacked .ssp, kept while the FMUs are in use.
+    /// Gauss-Seidel's order: sources first, cycles in the system's order.
+    order: Vec<usize>,
+    /// The system's own parameter bindings, applied before initialization.
+    pub bindings: Vec<Binding>,
+    pub defaults: Defaults,
+    /// The unpacked .ssp, kept while the FMUs are in use.
     _unpacked: Option<Unpacked>,
 }
 
@@ -90,7 +119,7 @@ impl Plan {
         let mut plan = Plan::default();
         let mut slot = 0;
         for l in links {
-            if l.from_type != VarType::Real || l.to_type != VarType::Real {
+            if l.from_kind != Kind::Real || l.to_kind != Kind::Real {
                 plan.others.push(*l);
                 continue;
             }
@@ -118,193 +147,203 @@ impl Plan {
     }
 }
 
-/// How a run ended.
-#[derive(Debug)]
-pub enum Ended {
-    Completed,
-    /// An FMU ended the simulation (fmi2Discard with fmi2Terminated).
-    TerminatedBy { instance: String, time: f64 },
-    Failed { time: f64, error: CallError },
-}
-
-fn variable<'a>(fmu: &'a Fmu, component: &str, name: &str) -> Result<&'a ScalarVariable, Error> {
-    fmu.description.variable(name).ok_or_else(|| {
-        Error::new(format!("component \"{component}\" ({}) has no variable \"{name}\"", fmu.path.display()))
-    })
-}
-
 impl System {
-    /// Loads `path`: an .ssp package, a bare .ssd, or one .fmu.
+    /// Loads `path`: an .ssp package, a bare .ssd, or one .fmu (a system of
+    /// one, named after its modelIdentifier). FMU messages at `echo_from`
+    /// (an fmi2Status) or worse go to stderr.
     pub fn load(path: &Path, logging_on: bool, echo_from: i32) -> Result<System, Error> {
+        let what = path.display().to_string();
         let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         match extension.as_str() {
             "fmu" => {
                 let fmu = Rc::new(Fmu::open(path)?);
                 let name = fmu.identifier().to_string();
-                let step = fmu.description.default_experiment.as_ref().and_then(|d| d.step_size);
-                let start = fmu.description.default_experiment.as_ref().and_then(|d| d.start_time);
-                let stop = fmu.description.default_experiment.as_ref().and_then(|d| d.stop_time);
-                let component = Self::component(fmu, &name, logging_on, echo_from)?;
-                Ok(System {
+                let experiment = fmu.description.default_experiment.clone();
+                let spec = SystemSpec {
                     name: name.clone(),
-                    components: vec![component],
-                    links: vec![],
-                    plan: Default::default(),
-                    plans_into: vec![Default::default()],
-                    threads: 1.into(),
-                    bindings: vec![],
-                    default_start: start,
-                    default_stop: stop,
-                    default_step: step,
-                    _unpacked: None,
-                })
+                    components: vec![ComponentSpec { name, source: path.to_path_buf(), parameters: vec![] }],
+                    start_time: experiment.as_ref().and_then(|d| d.start_time),
+                    stop_time: experiment.as_ref().and_then(|d| d.stop_time),
+                    step: experiment.as_ref().and_then(|d| d.step_size),
+                    ..Default::default()
+                };
+                Self::build(spec, HashMap::from([(path.to_path_buf(), fmu)]), logging_on, echo_from)
             }
             "ssp" => {
                 let unpacked = unpack(path)?;
-                let ssd_path = unpacked.path().join("SystemStructure.ssd");
-                let xml = std::fs::read_to_string(&ssd_path)
-                    .map_err(|_| Error::new(format!("{} has no SystemStructure.ssd", path.display())))?;
-                let ssd = parse_ssd(&xml, unpacked.path(), &path.display().to_string())?;
-                let base = unpacked.path().to_path_buf();
-                let mut system = Self::from_ssd(ssd, &base, logging_on, echo_from)?;
+                let xml = std::fs::read_to_string(unpacked.path().join("SystemStructure.ssd"))
+                    .map_err(|_| Error::new(format!("{what} has no SystemStructure.ssd")))?;
+                let spec = SystemSpec::from_ssd(&xml, unpacked.path(), &what)?;
+                let mut system = Self::build(spec, HashMap::new(), logging_on, echo_from)?;
                 system._unpacked = Some(unpacked);
                 Ok(system)
             }
             "ssd" => {
-                let xml = std::fs::read_to_string(path).map_err(|e| Error::new(format!("cannot read {}: {e}", path.display())))?;
-                let base = path.parent().map(PathBuf::from).unwrap_or_default();
-                let ssd = parse_ssd(&xml, &base, &path.display().to_string())?;
-                Self::from_ssd(ssd, &base, logging_on, echo_from)
+                let xml = std::fs::read_to_string(path).map_err(|e| Error::new(format!("cannot read {what}: {e}")))?;
+                let base = path.parent().unwrap_or(Path::new("."));
+                Self::build(SystemSpec::from_ssd(&xml, base, &what)?, HashMap::new(), logging_on, echo_from)
             }
-            _ => Err(Error::new(format!("{}: expected a .ssp, .ssd or .fmu file", path.display()))),
+            _ => Err(Error::new(format!("{what}: expected a .ssp, .ssd or .fmu file"))),
         }
     }
 
-    fn component(fmu: Rc<Fmu>, name: &str, logging_on: bool, echo_from: i32) -> Result<Component, Error> {
-        let outputs: Vec<_> = fmu
-            .description
-            .with_causality("output")
-            .map(|v| (v.name.clone(), v.value_reference, v.var_type()))
-            .collect();
-        let real_outputs = outputs.iter().all(|o| o.2 == VarType::Real).then(|| outputs.iter().map(|o| o.1).collect());
-        let instance = Instance::new(fmu, name, logging_on, echo_from)?;
-        Ok(Component { name: name.to_string(), instance, outputs, real_outputs })
-    }
-
-    fn from_ssd(ssd: Ssd, base: &Path, logging_on: bool, echo_from: i32) -> Result<System, Error> {
-        // One loaded library per FMU file, shared by its instances.
-        let mut fmus: HashMap<String, Rc<Fmu>> = HashMap::new();
-        let mut components = Vec::new();
-        let mut bindings = Vec::new();
-        for c in &ssd.components {
+    /// Opens each FMU once (instances of one file share its library),
+    /// instantiates every component, resolves the connections and bindings.
+    fn build(
+        spec: SystemSpec,
+        mut fmus: HashMap<std::path::PathBuf, Rc<Fmu>>,
+        logging_on: bool,
+        echo_from: i32,
+    ) -> Result<System, Error> {
+        let mut components = Vec::with_capacity(spec.components.len());
+        for c in &spec.components {
             let fmu = match fmus.get(&c.source) {
                 Some(f) => f.clone(),
                 None => {
-                    let source = base.join(&c.source);
-                    if !source.exists() {
-                        return Err(Error::new(format!("component \"{}\": its source {} does not exist", c.name, c.source)));
+                    if !c.source.exists() {
+                        return Err(Error::new(format!(
+                            "component \"{}\": its source {} does not exist",
+                            c.name,
+                            c.source.display()
+                        )));
                     }
-                    let f = Rc::new(Fmu::open(&source)?);
+                    let f = Rc::new(Fmu::open(&c.source)?);
                     fmus.insert(c.source.clone(), f.clone());
                     f
                 }
             };
-            for (var, value) in &c.parameters {
-                bindings.push((components.len(), var.clone(), value.clone()));
-            }
-            components.push(Self::component(fmu, &c.name, logging_on, echo_from)?);
+            let outputs: Vec<Output> = fmu
+                .description
+                .with_causality("output")
+                .map(|v| Output {
+                    name: v.name.clone(),
+                    vr: v.value_reference,
+                    kind: v.kind(),
+                    unit: v.unit().map(str::to_string),
+                })
+                .collect();
+            let real_outputs = outputs.iter().all(|o| o.kind == Kind::Real).then(|| outputs.iter().map(|o| o.vr).collect());
+            let instance = Instance::new(fmu, &c.name, logging_on, echo_from)?;
+            components.push(Component { name: c.name.clone(), instance, outputs, real_outputs });
         }
-        let index = |name: &str| components.iter().position(|c: &Component| c.name == name);
-        let mut links = Vec::new();
-        for (se, sc, ee, ec) in &ssd.connections {
-            let from = index(se).ok_or_else(|| Error::new(format!("connection from unknown component \"{se}\"")))?;
-            let to = index(ee).ok_or_else(|| Error::new(format!("connection to unknown component \"{ee}\"")))?;
-            let out = variable(&components[from].instance.fmu, se, sc)?;
-            let inp = variable(&components[to].instance.fmu, ee, ec)?;
+        let mut system = System {
+            name: spec.name.clone(),
+            components,
+            links: vec![],
+            plan: Default::default(),
+            plans_into: vec![],
+            order: vec![],
+            bindings: vec![],
+            defaults: Defaults { start: spec.start_time, stop: spec.stop_time, step: spec.step, scheme: spec.scheme },
+            _unpacked: None,
+        };
+        for conn in &spec.connections {
+            let ((se, sc), (ee, ec)) = (&conn.from, &conn.to);
+            let text = format!("connection {se}.{sc} -> {ee}.{ec}");
+            let from =
+                system.index(se).ok_or_else(|| Error::new(format!("{text}: connection from unknown component \"{se}\"")))?;
+            let to = system.index(ee).ok_or_else(|| Error::new(format!("{text}: connection to unknown component \"{ee}\"")))?;
+            let out = system.variable(from, sc)?;
+            let inp = system.variable(to, ec)?;
             if out.causality() != "output" {
-                return Err(Error::new(format!("connection {se}.{sc} -> {ee}.{ec}: {se}.{sc} is not an output")));
+                return Err(Error::new(format!("{text}: {se}.{sc} is not an output")));
             }
             if inp.causality() != "input" {
-                return Err(Error::new(format!("connection {se}.{sc} -> {ee}.{ec}: {ee}.{ec} is not an input")));
+                return Err(Error::new(format!("{text}: {ee}.{ec} is not an input")));
             }
-            if out.var_type() == VarType::String || inp.var_type() == VarType::String {
-                return Err(Error::new(format!(
-                    "connection {se}.{sc} -> {ee}.{ec}: String connections are not supported (only Real, Integer and Boolean)"
-                )));
+            if out.kind() == Kind::String || inp.kind() == Kind::String {
+                return Err(Error::new(format!("{text}: String connections are not supported (only Real, Integer and Boolean)")));
             }
-            links.push(Link {
+            let link = Link {
                 from,
                 from_vr: out.value_reference,
-                from_type: out.var_type(),
+                from_kind: out.kind(),
                 to,
                 to_vr: inp.value_reference,
-                to_type: inp.var_type(),
-            });
+                to_kind: inp.kind(),
+            };
+            if system.links.iter().any(|l| l.to == to && l.to_vr == link.to_vr) {
+                return Err(Error::new(format!("{text}: {ee}.{ec} is already fed by another connection")));
+            }
+            system.links.push(link);
         }
-        let default_step = ssd.step.or_else(|| {
-            components
+        if system.defaults.step.is_none() {
+            system.defaults.step = system
+                .components
                 .iter()
                 .filter_map(|c| c.instance.fmu.description.default_experiment.as_ref().and_then(|d| d.step_size))
-                .reduce(f64::min)
-        });
-        let plan = RefCell::new(Plan::new(&links));
-        let plans_into = (0..components.len()).map(|k| RefCell::new(Plan::new(links.iter().filter(|l| l.to == k)))).collect();
-        Ok(System {
-            name: ssd.name,
-            components,
-            links,
-            plan,
-            plans_into,
-            threads: 1.into(),
-            bindings,
-            default_start: ssd.start_time,
-            default_stop: ssd.stop_time,
-            default_step,
-            _unpacked: None,
-        })
+                .reduce(f64::min);
+        }
+        for (k, c) in spec.components.iter().enumerate() {
+            for p in &c.parameters {
+                let binding = system
+                    .binding(&format!("{}.{}", c.name, p.name), &p.text)
+                    .map_err(|e| Error::new(format!("{}: {e}", p.origin)))?;
+                let declared = system.variable(k, &p.name)?.kind();
+                if declared != p.kind {
+                    return Err(Error::new(format!(
+                        "{}: parameter {}.{} is bound as {} but the FMU declares it {}",
+                        p.origin,
+                        c.name,
+                        p.name,
+                        p.kind.as_str(),
+                        declared.as_str()
+                    )));
+                }
+                system.bindings.push(binding);
+            }
+        }
+        system.plan = RefCell::new(Plan::new(&system.links));
+        system.plans_into =
+            (0..system.components.len()).map(|k| RefCell::new(Plan::new(system.links.iter().filter(|l| l.to == k)))).collect();
+        system.order = system.graph_order();
+        Ok(system)
     }
 
     pub fn index(&self, name: &str) -> Option<usize> {
         self.components.iter().position(|c| c.name == name)
     }
 
-    /// Checks `component.variable=value` overrides before any run.
-    pub fn check_parameter(&self, text: &str) -> Result<(usize, String, String), Error> {
-        let (target, value) = text
-            .split_once('=')
-            .ok_or_else(|| Error::new(format!("--param \"{text}\": expected component.variable=value")))?;
-        let (component, var) = target
-            .split_once('.')
-            .ok_or_else(|| Error::new(format!("--param \"{text}\": expected component.variable=value")))?;
-        let names: Vec<&str> = self.components.iter().map(|c| c.name.as_str()).collect();
+    fn variable(&self, k: usize, name: &str) -> Result<&ScalarVariable, Error> {
+        let c = &self.components[k];
+        c.instance.fmu.description.variable(name).ok_or_else(|| {
+            Error::new(format!("component \"{}\" ({}) has no variable \"{name}\"", c.name, c.instance.fmu.path.display()))
+        })
+    }
+
+    fn component_names(&self) -> String {
+        self.components.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+    }
+
+    /// A parameter value `component.variable` = `text`, parsed and range-checked
+    /// against the variable's declaration: the one rule for system bindings and `--param`.
+    pub fn binding(&self, target: &str, text: &str) -> Result<Binding, Error> {
+        let (component, var) =
+            target.split_once('.').ok_or_else(|| Error::new(format!("\"{target}\": expected component.variable")))?;
         let Some(k) = self.index(component) else {
-            return Err(Error::new(format!("--param \"{text}\": no component \"{component}\"; the components are {}", names.join(", "))));
+            return Err(Error::new(format!("no component \"{component}\"; the components are {}", self.component_names())));
         };
         let md = &self.components[k].instance.fmu.description;
         let parameters: Vec<&str> = md.with_causality("parameter").map(|v| v.name.as_str()).collect();
         let Some(v) = md.variable(var) else {
             return Err(Error::new(format!(
-                "--param \"{text}\": \"{component}\" has no variable \"{var}\"; its parameters are {}",
+                "\"{component}\" has no variable \"{var}\"; its parameters are {}",
                 parameters.join(", ")
             )));
         };
         if !v.is_parameter() {
+            let hint = if v.causality() == "input" { " (feed an unconnected input with --input)" } else { "" };
             return Err(Error::new(format!(
-                "--param \"{text}\": \"{component}.{var}\" has causality {}, so it is not a parameter; its parameters are {}",
+                "\"{component}.{var}\" has causality {}, so it is not a parameter{hint}; its parameters are {}",
                 v.causality(),
                 parameters.join(", ")
             )));
         }
-        let valid = match v.var_type() {
-            VarType::Real => value.trim().parse::<f64>().map(|x| x.is_finite()).unwrap_or(false),
-            VarType::Integer => value.trim().parse::<i32>().is_ok(),
-            VarType::Boolean => matches!(value.trim(), "true" | "false" | "0" | "1"),
-            VarType::String => true,
-        };
-        if !valid {
-            return Err(Error::new(format!("--param \"{text}\": \"{value}\" is not a valid {:?} value", v.var_type())));
-        }
-        Ok((k, var.to_string(), value.trim().to_string()))
+        let (min, max) = v.bounds();
+        let value = Value::parse(text, v.kind(), min, max).map_err(|e| {
+            Error::new(format!("\"{text}\" is not a valid {} value for {component}.{var}: {e}", v.kind().as_str()))
+        })?;
+        Ok(Binding { component: k, name: target.to_string(), vr: v.value_reference, value })
     }
 
     /// Inputs that no connection feeds, as "component.variable".
@@ -320,44 +359,48 @@ impl System {
         free
     }
 
-    fn set_parameter(&self, k: usize, var: &str, value: &str) -> Result<(), Error> {
-        let c = &self.components[k];
-        let v = variable(&c.instance.fmu, &c.name, var)?;
-        c.instance.set_text(v.value_reference, v.var_type(), value).map_err(|e| Error::new(e.to_string()))
+    /// An unconnected Real input by its name `component.variable`.
+    pub fn free_input(&self, name: &str) -> Result<InputPort, Error> {
+        let free = self.free_inputs();
+        if !free.iter().any(|f| f == name) {
+            return Err(Error::new(format!(
+                "\"{name}\" is not an unconnected input; the unconnected inputs are {}",
+                free.join(", ")
+            )));
+        }
+        let (c, v) = name.split_once('.').expect("a free input has a dot");
+        let k = self.index(c).expect("a free input's component exists");
+        let var = self.variable(k, v)?;
+        if var.kind() != Kind::Real {
+            return Err(Error::new(format!("\"{name}\" is not a Real input")));
+        }
+        Ok(InputPort { component: k, vr: var.value_reference })
     }
 
-    /// Propagates the connections into `only` (or all): every source value
-    /// is read before any input is set, as Jacobi requires. With `measure`,
-    /// returns the largest relative change of an input.
-    fn propagate(&self, only: Option<usize>, measure: bool) -> Result<f64, CallError> {
-        if !measure {
-            let plan = match only {
-                None => &self.plan,
-                Some(k) => &self.plans_into[k],
-            };
-            return self.run_plan(&mut plan.borrow_mut());
-        }
-        let links: Vec<&Link> = self.links.iter().filter(|l| only.is_none_or(|k| l.to == k)).collect();
-        let mut values = Vec::with_capacity(links.len());
-        for l in &links {
-            values.push(self.components[l.from].instance.get_value(l.from_vr, l.from_type)?);
+    pub fn set_input(&self, port: InputPort, value: f64) -> Result<(), CallError> {
+        self.components[port.component].instance.set_real(&[port.vr], &[value])
+    }
+
+    /// Propagates every connection, measuring the largest relative change of an input.
+    fn propagate_measured(&self) -> Result<f64, CallError> {
+        let mut values = Vec::with_capacity(self.links.len());
+        for l in &self.links {
+            values.push(self.components[l.from].instance.get_number(l.from_vr, l.from_kind)?);
         }
         let mut change: f64 = 0.0;
-        for (l, value) in links.iter().zip(values) {
-            if measure {
-                let old = self.components[l.to].instance.get_value(l.to_vr, l.to_type).unwrap_or(f64::NAN);
-                if old != value {
-                    let scale = value.abs().max(old.abs()).max(1e-300);
-                    change = change.max(if old.is_finite() { (value - old).abs() / scale } else { f64::INFINITY });
-                }
+        for (l, value) in self.links.iter().zip(values) {
+            let old = self.components[l.to].instance.get_number(l.to_vr, l.to_kind).unwrap_or(f64::NAN);
+            if old != value {
+                let scale = value.abs().max(old.abs()).max(1e-300);
+                change = change.max(if old.is_finite() { (value - old).abs() / scale } else { f64::INFINITY });
             }
-            self.set_link_input(l, value)?;
+            self.components[l.to].instance.set_number(l.to_vr, l.to_kind, value)?;
         }
         Ok(change)
     }
 
     /// The plan's connections, batched: reads all sources first, then sets.
-    fn run_plan(&self, plan: &mut Plan) -> Result<f64, CallError> {
+    fn run_plan(&self, plan: &mut Plan) -> Result<(), CallError> {
         let Plan { reads, writes, values, read_buffer, write_buffer, others, other_values } = plan;
         for (component, vrs, slots) in reads.iter() {
             let out = &mut read_buffer[..vrs.len()];
@@ -368,7 +411,7 @@ impl System {
         }
         other_values.clear();
         for l in others.iter() {
-            other_values.push(self.components[l.from].instance.get_value(l.from_vr, l.from_type)?);
+            other_values.push(self.components[l.from].instance.get_number(l.from_vr, l.from_kind)?);
         }
         for (component, vrs, slots) in writes.iter() {
             let input = &mut write_buffer[..vrs.len()];
@@ -378,45 +421,9 @@ impl System {
             self.components[*component].instance.set_real(vrs, input)?;
         }
         for (l, value) in others.iter().zip(other_values.iter()) {
-            self.set_link_input(l, *value)?;
-        }
-        Ok(0.0)
-    }
-
-    /// Sets a connection's input through the setter of its type.
-    fn set_link_input(&self, l: &Link, value: f64) -> Result<(), CallError> {
-        self.components[l.to].instance.set_value(l.to_vr, l.to_type, value)
-    }
-
-    /// Sets the free inputs fed from the input table at time t.
-    fn apply_inputs(&self, inputs: &[(usize, u32, usize)], table: Option<&InputTable>, t: f64) -> Result<(), CallError> {
-        let Some(table) = table else { return Ok(()) };
-        for &(k, vr, column) in inputs {
-            self.components[k].instance.set_real(&[vr], &[table.value(column, t)])?;
+            self.components[l.to].instance.set_number(l.to_vr, l.to_kind, *value)?;
         }
         Ok(())
-    }
-
-    /// Resolves the input table's columns to free inputs.
-    pub fn bind_inputs(&self, table: &InputTable) -> Result<Vec<(usize, u32, usize)>, Error> {
-        let free = self.free_inputs();
-        let mut bound = Vec::new();
-        for (column, name) in table.names.iter().enumerate() {
-            if !free.contains(name) {
-                return Err(Error::new(format!(
-                    "--input column \"{name}\" is not an unconnected input; the unconnected inputs are {}",
-                    free.join(", ")
-                )));
-            }
-            let (c, v) = name.split_once('.').unwrap();
-            let k = self.index(c).unwrap();
-            let var = variable(&self.components[k].instance.fmu, c, v)?;
-            if var.var_type() != VarType::Real {
-                return Err(Error::new(format!("--input column \"{name}\" is not a Real input")));
-            }
-            bound.push((k, var.value_reference, column));
-        }
-        Ok(bound)
     }
 
     /// Every instance back to the state right after instantiation
@@ -425,30 +432,29 @@ impl System {
         self.components.iter().try_for_each(|c| c.instance.reset())
     }
 
-    /// Instantiation to initialized: parameters, then Initialization Mode,
-    /// then outputs propagated to inputs until they stop changing.
-    pub fn initialize(
-        &self,
-        start: f64,
-        overrides: &[(usize, String, String)],
-        inputs: &[(usize, u32, usize)],
-        table: Option<&InputTable>,
-    ) -> Result<(), Error> {
+    /// Instantiation to initialized: the system's bindings, then `extra`
+    /// (later ones win), then Initialization Mode with `inputs` set, then
+    /// outputs propagated to inputs until they stop changing.
+    pub fn initialize(&self, start: f64, extra: &[Binding], inputs: &[(InputPort, f64)]) -> Result<(), Error> {
         let call = |e: CallError| Error::new(format!("initialization: {e}"));
         for c in &self.components {
             c.instance.setup_experiment(start).map_err(call)?;
         }
-        for (k, var, value) in self.bindings.iter().chain(overrides) {
-            self.set_parameter(*k, var, value)
-                .map_err(|e| Error::new(format!("parameter {}.{var} = {value}: {e}", self.components[*k].name)))?;
+        for b in self.bindings.iter().chain(extra) {
+            self.components[b.component]
+                .instance
+                .set(b.vr, &b.value)
+                .map_err(|e| Error::new(format!("parameter {} = {:?}: {e}", b.name, b.value)))?;
         }
         for c in &self.components {
             c.instance.enter_initialization_mode().map_err(call)?;
         }
-        self.apply_inputs(inputs, table, start).map_err(call)?;
+        for (port, value) in inputs {
+            self.set_input(*port, *value).map_err(call)?;
+        }
         let mut converged = self.links.is_empty();
         for _ in 0..INIT_ROUNDS {
-            if self.propagate(None, true).map_err(call)? == 0.0 {
+            if self.propagate_measured().map_err(call)? == 0.0 {
                 converged = true;
                 break;
             }
@@ -464,7 +470,7 @@ impl System {
 
     /// Components in the order of the connection graph (sources first;
     /// cycles keep the system's order).
-    fn gauss_seidel_order(&self) -> Vec<usize> {
+    fn graph_order(&self) -> Vec<usize> {
         let n = self.components.len();
         let mut indegree = vec![0usize; n];
         for l in &self.links {
@@ -475,7 +481,8 @@ impl System {
         let mut order = Vec::with_capacity(n);
         let mut done = vec![false; n];
         while order.len() < n {
-            let next = (0..n).find(|&k| !done[k] && indegree[k] == 0).or_else(|| (0..n).find(|&k| !done[k])).unwrap();
+            let next =
+                (0..n).find(|&k| !done[k] && indegree[k] == 0).or_else(|| (0..n).find(|&k| !done[k])).expect("one is left");
             done[next] = true;
             order.push(next);
             for l in self.links.iter().filter(|l| l.from == next && !done[l.to]) {
@@ -485,7 +492,49 @@ impl System {
         order
     }
 
-    /// Every output's value now, in `columns()` order.
+    /// One communication step of every instance from t over h. Every
+    /// instance steps, even after one ends the simulation, so that the
+    /// results are of one time; the first that ended it is returned.
+    pub fn step(&self, t: f64, h: f64, scheme: Scheme, team: Option<&mut Team>) -> Result<Option<usize>, CallError> {
+        let mut ended = None;
+        let mut note = |c: usize, step: Step| {
+            if step == Step::Terminated {
+                ended.get_or_insert(c);
+            }
+        };
+        match (scheme, team) {
+            (Scheme::Jacobi, Some(team)) => {
+                self.run_plan(&mut self.plan.borrow_mut())?;
+                team.step(t, h, |c, result| {
+                    note(c, result?);
+                    Ok(())
+                })?;
+            }
+            (Scheme::Jacobi, None) => {
+                // Every input from the outputs of the last point, then every step.
+                self.run_plan(&mut self.plan.borrow_mut())?;
+                for (c, component) in self.components.iter().enumerate() {
+                    note(c, component.instance.do_step(t, h)?);
+                }
+            }
+            (Scheme::GaussSeidel, _) => {
+                for &c in &self.order {
+                    self.run_plan(&mut self.plans_into[c].borrow_mut())?;
+                    note(c, self.components[c].instance.do_step(t, h)?);
+                }
+            }
+        }
+        Ok(ended)
+    }
+
+    /// fmi2Terminate on every instance, at the end of a completed run.
+    pub fn terminate(&self) {
+        for c in &self.components {
+            let _ = c.instance.terminate();
+        }
+    }
+
+    /// Every output's value now, in [`System::outputs`] order.
     pub fn sample(&self, row: &mut Vec<f64>) -> Result<(), CallError> {
         row.clear();
         for c in &self.components {
@@ -496,8 +545,8 @@ impl System {
                     c.instance.get_real(vrs, &mut row[start..])?;
                 }
                 None => {
-                    for (_, vr, ty) in &c.outputs {
-                        row.push(c.instance.get_value(*vr, *ty)?);
+                    for o in &c.outputs {
+                        row.push(c.instance.get_number(o.vr, o.kind)?);
                     }
                 }
             }
@@ -505,115 +554,23 @@ impl System {
         Ok(())
     }
 
-    pub fn columns(&self) -> Vec<String> {
-        self.components.iter().flat_map(|c| c.outputs.iter().map(move |(n, _, _)| format!("{}.{n}", c.name))).collect()
+    /// Every output as (`component.variable`, unit), in sampling order.
+    pub fn outputs(&self) -> Vec<(String, Option<String>)> {
+        self.components
+            .iter()
+            .flat_map(|c| c.outputs.iter().map(move |o| (format!("{}.{}", c.name, o.name), o.unit.clone())))
+            .collect()
     }
 
     /// Whether every FMU accepts a step of another size (for the last one).
     pub fn variable_steps(&self) -> bool {
-        self.components.iter().all(|c| {
-            c.instance.fmu.description.co_simulation.as_ref().and_then(|cs| cs.can_handle_variable_step) == Some(true)
-        })
+        self.components
+            .iter()
+            .all(|c| c.instance.fmu.description.co_simulation.as_ref().and_then(|cs| cs.can_handle_variable_step) == Some(true))
     }
 
-    /// Steps the instances of a Jacobi step on this many threads (opt-in;
-    /// 1, the default, is serial). The results are bitwise the same.
-    pub fn set_threads(&self, threads: usize) {
-        self.threads.set(threads.max(1));
-    }
-
-    /// Runs from `start` to `stop` in steps of h; the last step is shorter
-    /// when h does not divide the span. `record(t)` is called once at the
-    /// start and after each step.
-    #[allow(clippy::too_many_arguments)]
-    pub fn run(
-        &self,
-        start: f64,
-        h: f64,
-        stop: f64,
-        scheme: Scheme,
-        inputs: &[(usize, u32, usize)],
-        table: Option<&InputTable>,
-        mut record: impl FnMut(f64, &System) -> Result<(), CallError>,
-    ) -> Ended {
-        if let Err(error) = record(start, self) {
-            return Ended::Failed { time: start, error };
-        }
-        let order: Vec<usize> = match scheme {
-            Scheme::Jacobi => (0..self.components.len()).collect(),
-            Scheme::GaussSeidel => self.gauss_seidel_order(),
-        };
-        let threads = self.threads.get();
-        if scheme == Scheme::Jacobi && threads > 1 {
-            let board = Team::board(&self.components);
-            return std::thread::scope(|scope| {
-                let mut team = Team::start(scope, &board, threads);
-                self.run_steps(start, h, stop, inputs, table, record, |t, h, ended| {
-                    self.propagate(None, false)?;
-                    team.step(t, h, |c, result| self.note_step(c, result?, ended))
-                })
-            });
-        }
-        self.run_steps(start, h, stop, inputs, table, record, |t, h, ended| {
-            if scheme == Scheme::Jacobi {
-                // Every input from the outputs of the last point, then every step.
-                self.propagate(None, false)?;
-            }
-            for &c in &order {
-                if scheme == Scheme::GaussSeidel {
-                    self.propagate(Some(c), false)?;
-                }
-                self.note_step(c, self.components[c].instance.do_step(t, h)?, ended)?;
-            }
-            Ok(())
-        })
-    }
-
-    /// Keeps the first instance that ends the simulation.
-    fn note_step(&self, c: usize, step: Step, ended: &mut Option<String>) -> Result<(), CallError> {
-        if step == Step::Terminated {
-            ended.get_or_insert_with(|| self.components[c].name.clone());
-        }
-        Ok(())
-    }
-
-    /// The stepping loop around `step_all(t, h, ended)`, which steps every
-    /// instance (each one, even after one ends the run, so the last row is
-    /// of one time) and names in `ended` an instance that ended it.
-    #[allow(clippy::too_many_arguments)]
-    fn run_steps(
-        &self,
-        start: f64,
-        h: f64,
-        stop: f64,
-        inputs: &[(usize, u32, usize)],
-        table: Option<&InputTable>,
-        mut record: impl FnMut(f64, &System) -> Result<(), CallError>,
-        mut step_all: impl FnMut(f64, f64, &mut Option<String>) -> Result<(), CallError>,
-    ) -> Ended {
-        let steps = ((stop - start) / h - 1e-9).ceil().max(0.0) as u64;
-        for k in 0..steps {
-            let t = start + k as f64 * h;
-            let t_next = (start + (k + 1) as f64 * h).min(stop);
-            let h = t_next - t;
-            let mut ended = None;
-            let result = self.apply_inputs(inputs, table, t).and_then(|()| step_all(t, h, &mut ended)).map(|()| ended);
-            match result {
-                Ok(None) => {
-                    if let Err(error) = record(t_next, self) {
-                        return Ended::Failed { time: t_next, error };
-                    }
-                }
-                Ok(Some(instance)) => {
-                    let _ = record(t_next, self);
-                    return Ended::TerminatedBy { instance, time: t_next };
-                }
-                Err(error) => return Ended::Failed { time: t, error },
-            }
-        }
-        for c in &self.components {
-            let _ = c.instance.terminate();
-        }
-        Ended::Completed
+    /// The instances, for a parallel team.
+    pub fn instances(&self) -> Vec<&Instance> {
+        self.components.iter().map(|c| &c.instance).collect()
     }
 }

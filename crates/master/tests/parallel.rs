@@ -1,27 +1,37 @@
 //! Parallel Jacobi stepping gives bitwise the serial results, on both rigs,
 //! through the timed windows (the first, and the one at step 4096 that
 //! spreads the instances anew) and the thread hand-offs; and a system reset
-//! (fmi2Reset) runs again as it ran first, as `master experiment` relies
-//! on. Needs fmu/rig.ssp and fmu/rig-long.ssp (tests/run.sh builds them).
+//! (fmi2Reset) runs again as it ran first, as the rig's studies rely on. Needs fmu/rig.ssp and fmu/rig-long.ssp (tests/run.sh builds them).
 
 use std::path::PathBuf;
 
-use master::system::{Ended, Scheme, System};
+use master::observer::{Ended, Flow, Observer};
+use master::run::{Run, Settings};
+use master::system::System;
+use master::Error;
+
+/// Every sample's bits.
+#[derive(Default)]
+struct Rows(Vec<Vec<u64>>);
+
+impl Observer for Rows {
+    fn sample(&mut self, t: f64, values: &[f64]) -> Result<Flow, Error> {
+        self.0.push(std::iter::once(t).chain(values.iter().copied()).map(f64::to_bits).collect());
+        Ok(Flow::Continue)
+    }
+}
+
+fn run(system: &System, stop: f64, threads: usize) -> Vec<Vec<u64>> {
+    let settings = Settings { stop_time: Some(stop), step: Some(2e-4), threads, ..Default::default() };
+    let mut rows = Rows::default();
+    let report = Run::new(system, &settings).unwrap().execute(system, &mut [&mut rows]).unwrap();
+    assert!(matches!(report.ended, Ended::Completed), "on {threads} threads");
+    rows.0
+}
 
 fn rows(ssp: &str, threads: usize) -> Vec<Vec<u64>> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fmu").join(ssp);
-    let system = System::load(&path, false, 3).expect("built rig");
-    system.initialize(0.0, &[], &[], None).expect("initializes");
-    system.set_threads(threads);
-    let mut rows = Vec::new();
-    let mut row = Vec::new();
-    let ended = system.run(0.0, 2e-4, 1.0, Scheme::Jacobi, &[], None, |t, sys| {
-        sys.sample(&mut row)?;
-        rows.push(std::iter::once(t).chain(row.iter().copied()).map(f64::to_bits).collect());
-        Ok(())
-    });
-    assert!(matches!(ended, Ended::Completed), "{ssp} on {threads} threads");
-    rows
+    run(&System::load(&path, false, 3).expect("built rig"), 1.0, threads)
 }
 
 #[test]
@@ -42,18 +52,7 @@ fn parallel_stepping_is_bitwise_serial() {
 fn a_reset_system_runs_again_bitwise_the_same() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fmu/rig.ssp");
     let system = System::load(&path, false, 3).expect("built rig");
-    let run = |system: &System| {
-        system.initialize(0.0, &[], &[], None).expect("initializes");
-        let (mut rows, mut row) = (Vec::new(), Vec::new());
-        let ended = system.run(0.0, 2e-4, 0.3, Scheme::Jacobi, &[], None, |_, sys| {
-            sys.sample(&mut row)?;
-            rows.push(row.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
-            Ok(())
-        });
-        assert!(matches!(ended, Ended::Completed));
-        rows
-    };
-    let first = run(&system);
+    let first = run(&system, 0.3, 1);
     system.reset().expect("every instance resets");
-    assert!(first == run(&system), "the second run differs");
+    assert!(first == run(&system, 0.3, 1), "the second run differs");
 }

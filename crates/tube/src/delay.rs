@@ -32,8 +32,7 @@ impl DelayLine {
             zc: params.zc(),
             tau: params.delay(),
             p0,
-            attenuation_times_p: params.friction() * air::R * params.temperature * params.length
-                / (2.0 * params.sound_speed()),
+            attenuation_times_p: params.friction() * air::R * params.temperature * params.length / (2.0 * params.sound_speed()),
             lag_compensation: params.lag_compensation,
             ends: None,
             waves: [p0; 2],

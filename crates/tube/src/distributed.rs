@@ -18,8 +18,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::womersley::{AIR_HEAT_TRANSFER_TERMS, FRICTION_TERMS};
 use crate::history::EndHistories;
+use crate::womersley::{AIR_HEAT_TRANSFER_TERMS, FRICTION_TERMS};
 use crate::{compensation, End, Friction, TubeParams, P_FLOOR};
 
 /// Most grid steps per communication step.
@@ -354,9 +354,8 @@ impl Distributed {
         let lag = (total - delta * (d_end_steps + interior_steps) as f64).max(0.0);
 
         // Spread the interior steps over the elements as evenly as whole steps allow.
-        let interior: Vec<usize> = (0..n.saturating_sub(1))
-            .map(|e| (interior_steps * (e + 1)) / (n - 1) - (interior_steps * e) / (n - 1))
-            .collect();
+        let interior: Vec<usize> =
+            (0..n.saturating_sub(1)).map(|e| (interior_steps * (e + 1)) / (n - 1) - (interior_steps * e) / (n - 1)).collect();
         let delay: Vec<usize> = std::iter::once(d_end_steps)
             .chain(interior.iter().copied())
             .chain(interior.iter().copied())

@@ -44,6 +44,17 @@ pub enum TubeModel {
     Lumped,
 }
 
+impl TubeModel {
+    /// The FMU's `model`: 0 distributed, 1 delay and attenuation, 2 lumped.
+    pub fn from_index(k: i32) -> TubeModel {
+        match k {
+            1 => TubeModel::DelayAttenuation,
+            2 => TubeModel::Lumped,
+            _ => TubeModel::Distributed,
+        }
+    }
+}
+
 /// Wall friction of model 0.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Friction {
@@ -53,6 +64,17 @@ pub enum Friction {
     /// as fitted exponential terms: the same steady drop, more damping and
     /// a slightly slower wave at the tube's modes.
     FrequencyDependent,
+}
+
+impl Friction {
+    /// The FMU's `friction`: 0 steady, 1 frequency dependent.
+    pub fn from_index(k: i32) -> Friction {
+        if k == 0 {
+            Friction::Steady
+        } else {
+            Friction::FrequencyDependent
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -69,6 +91,12 @@ pub struct TubeParams {
     pub heat_transfer: bool,
     pub n_segments: usize,
     pub lag_compensation: bool,
+}
+
+impl Default for TubeParams {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
 }
 
 impl TubeParams {
@@ -140,6 +168,9 @@ impl End {
     }
 }
 
+// One line per tube, built once and never moved while stepping: boxing the
+// large variant would only add an indirection to every step.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Serialize, Deserialize)]
 enum Line {
     Distributed(Distributed),

@@ -25,6 +25,17 @@ pub enum AreaModel {
     Linear,
 }
 
+impl AreaModel {
+    /// The FMU's `area_model`: 0 circular segments, 1 linear.
+    pub fn from_index(k: i32) -> AreaModel {
+        if k == 1 {
+            AreaModel::Linear
+        } else {
+            AreaModel::CircularSegment
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ValveParams {
     pub p_supply: f64,

@@ -95,7 +95,7 @@ mod tests {
     fn choked_and_unchoked_flow_match_eq_2_6_to_2_11() {
         let f = FlowFunction::new(AIR);
         let (r, t): (f64, f64) = (287.058, 293.15);
-        let sqrt_rt = (r * t as f64).sqrt();
+        let sqrt_rt = (r * t).sqrt();
         let area = 12e-6;
         // Choked: r = 0.3 < Ccr, ṁ = A·Pu·C1/sqrt(RT) with the thesis's C1.
         let choked = f.mass_flow(area, 701_325.0, 0.3 * 701_325.0, sqrt_rt);

@@ -105,8 +105,7 @@ mod tests {
             let t = k as f64 * h;
             // Analytic step response of the underdamped second-order system.
             let decay = (-zeta * wn * t).exp();
-            let x = x_final
-                + (x0 - x_final) * decay * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin());
+            let x = x_final + (x0 - x_final) * decay * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin());
             assert!((spool.x - x).abs() < 1e-12, "t = {t}: {} vs {x}", spool.x);
         }
         assert!((spool.x - x_final).abs() < 1e-12);

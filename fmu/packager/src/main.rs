@@ -1,75 +1,70 @@
-//! `package-fmus [--out DIR] [--update-xml]`
+//! `package-fmus [--out DIR] [--update-xml DIR] LIBRARY.so...`: packs each
+//! built FMU library into DIR/<modelIdentifier>.fmu (default `fmu/`);
+//! `--update-xml` also writes each modelDescription to DIR/<identifier>.xml,
+//! the reviewed copies, after an intended interface change.
 //!
-//! Packs every model library of the release build into DIR/<name>.fmu
-//! (default `fmu/`), and the rig into DIR/rig.ssp and DIR/rig-long.ssp.
-//! `--update-xml` rewrites the reviewed modelDescriptions and SSDs in
-//! `xml/` after an intended change.
+//! `package-fmus ssp SYSTEM.ssd --fmus DIR --out FILE.ssp`: an SSP package of
+//! the SSD and the FMUs (from DIR) its components name.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+const USAGE: &str = "usage: package-fmus [--out DIR] [--update-xml DIR] LIBRARY.so...\n       \
+                     package-fmus ssp SYSTEM.ssd --fmus DIR --out FILE.ssp";
+
 fn main() -> ExitCode {
-    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let repo = repo.canonicalize().unwrap_or(repo);
-    let mut out = repo.join("fmu");
-    let mut update_xml = false;
-    let mut args = std::env::args().skip(1);
-    while let Some(arg) = args.next() {
-        match arg.as_str() {
-            "--out" => match args.next() {
-                Some(dir) => out = PathBuf::from(dir),
-                None => return fail("--out needs a directory"),
-            },
-            "--update-xml" => update_xml = true,
-            other => return fail(&format!("unknown argument {other:?}; usage: package-fmus [--out DIR] [--update-xml]")),
+    match run(std::env::args().skip(1).collect()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("package-fmus: {e}");
+            ExitCode::FAILURE
         }
     }
-    let target_dir = match std::env::current_exe() {
-        Ok(exe) => exe.parent().map(PathBuf::from).unwrap_or_default(),
-        Err(e) => return fail(&format!("cannot locate the build folder: {e}")),
-    };
-    if let Err(e) = std::fs::create_dir_all(&out) {
-        return fail(&format!("cannot create {}: {e}", out.display()));
-    }
-    for spec in packager::all() {
-        if update_xml {
-            let path = packager::reviewed_copy(&repo, spec.identifier);
-            if let Err(e) = std::fs::write(&path, (spec.model_description)()) {
-                return fail(&format!("cannot write {}: {e}", path.display()));
-            }
-            println!("updated {}", path.display());
-        }
-        match packager::package(&spec, &target_dir, &out) {
-            Ok(path) => println!("packaged {}", path.display()),
-            Err(e) => return fail(&e),
-        }
-    }
-    let test_dir = target_dir.join("../test-fmus");
-    if let Err(e) = std::fs::create_dir_all(&test_dir) {
-        return fail(&format!("cannot create {}: {e}", test_dir.display()));
-    }
-    for spec in packager::testing() {
-        if let Err(e) = packager::package(&spec, &target_dir, &test_dir) {
-            return fail(&e);
-        }
-    }
-    for variant in [packager::rig::Variant::Short, packager::rig::Variant::Long] {
-        if update_xml {
-            let path = packager::reviewed_ssd(&repo, variant);
-            if let Err(e) = std::fs::write(&path, packager::rig::ssd(variant)) {
-                return fail(&format!("cannot write {}: {e}", path.display()));
-            }
-            println!("updated {}", path.display());
-        }
-        match packager::package_ssp(variant, &out) {
-            Ok(path) => println!("packaged {}", path.display()),
-            Err(e) => return fail(&e),
-        }
-    }
-    ExitCode::SUCCESS
 }
 
-fn fail(message: &str) -> ExitCode {
-    eprintln!("package-fmus: {message}");
-    ExitCode::FAILURE
+fn value(args: &mut impl Iterator<Item = String>, flag: &str) -> Result<PathBuf, String> {
+    args.next().map(PathBuf::from).ok_or_else(|| format!("{flag} needs a value\n{USAGE}"))
+}
+
+fn run(args: Vec<String>) -> Result<(), String> {
+    let mut args = args.into_iter().peekable();
+    if args.peek().map(String::as_str) == Some("ssp") {
+        args.next();
+        let (mut ssd, mut fmus, mut out) = (None, None, None);
+        while let Some(arg) = args.next() {
+            match arg.as_str() {
+                "--fmus" => fmus = Some(value(&mut args, "--fmus")?),
+                "--out" => out = Some(value(&mut args, "--out")?),
+                _ if ssd.is_none() && !arg.starts_with('-') => ssd = Some(PathBuf::from(arg)),
+                other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
+            }
+        }
+        let (Some(ssd), Some(fmus), Some(out)) = (ssd, fmus, out) else { return Err(USAGE.into()) };
+        let path = packager::write_ssp(&ssd, &fmus, &out)?;
+        println!("packaged {}", path.display());
+        return Ok(());
+    }
+    let (mut out, mut xml, mut libraries) = (PathBuf::from("fmu"), None, Vec::new());
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--out" => out = value(&mut args, "--out")?,
+            "--update-xml" => xml = Some(value(&mut args, "--update-xml")?),
+            _ if !arg.starts_with('-') => libraries.push(PathBuf::from(arg)),
+            other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
+        }
+    }
+    if libraries.is_empty() {
+        return Err(format!("no libraries to pack\n{USAGE}"));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    for library in libraries {
+        let packed = packager::read_library(&library)?;
+        if let Some(dir) = &xml {
+            let path = dir.join(format!("{}.xml", packed.identifier));
+            std::fs::write(&path, &packed.model_description).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            println!("updated {}", path.display());
+        }
+        println!("packaged {}", packager::write_fmu(&packed, &out)?.display());
+    }
+    Ok(())
 }

@@ -2,7 +2,7 @@
 //! returns fmi2Error, at t ≥ stop_at the FMU ends the simulation
 //! (fmi2Discard with fmi2Terminated).
 
-use fmi2_export::{input, output, parameter, Context, DefaultExperiment, Model, ModelInfo, StepEnd, Variable};
+use fmi2_export::{Context, DefaultExperiment, ModelInfo, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -13,21 +13,23 @@ pub struct Counter {
     stop_at: f64,
 }
 
+type Var = Variable<Counter>;
+
 static VARIABLES: [Variable<Counter>; 4] = [
-    input("u", |m: &mut Counter| &mut m.u, 1.0).describe("Rate"),
-    output("y", |m: &mut Counter| &mut m.y).describe("Integral of u").depends_on(&[]),
-    parameter("fail_at", |m: &mut Counter| &mut m.fail_at, 1e9).unit("s").describe("A step ending after this fails"),
-    parameter("stop_at", |m: &mut Counter| &mut m.stop_at, 1e9).unit("s").describe("A step ending after this ends the run"),
+    Var::input("u", |m| &mut m.u, 1.0).describe("Rate"),
+    Var::output("y", |m| &mut m.y).describe("Integral of u").depends_on(&[]),
+    Var::parameter("fail_at", |m| &mut m.fail_at, 1e9).unit("s").describe("A step ending after this fails"),
+    Var::parameter("stop_at", |m| &mut m.stop_at, 1e9).unit("s").describe("A step ending after this ends the run"),
 ];
 
-impl Model for Counter {
-    const INFO: ModelInfo = ModelInfo {
-        identifier: "counter",
-        description: "Test FMU: integrates u; fails at fail_at, ends the simulation at stop_at",
-        version: "1",
-        default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.01 },
-        state_layout: 1,
-    };
+impl StaticModel for Counter {
+    const INFO: &'static ModelInfo = &ModelInfo::new(
+        "counter",
+        "Test FMU: integrates u; fails at fail_at, ends the simulation at stop_at",
+        "1",
+        DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.01 },
+        1,
+    );
 
     fn variables() -> &'static [Variable<Self>] {
         &VARIABLES

@@ -6,39 +6,55 @@
 use std::path::PathBuf;
 
 use controller::Mode;
-use master::system::{Scheme, System};
+use master::observer::{find, Column, Flow, Observer};
+use master::run::{Run, Settings};
+use master::system::System;
+use master::Error;
+use rig::variants::Variant;
 
 fn systems() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fmu")
 }
 
+/// Keeps the piston position every `every` steps.
+struct Positions {
+    every: u64,
+    x: usize,
+    out: Vec<(f64, f64)>,
+}
+
+impl Observer for Positions {
+    fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
+        self.x = find(columns, "cylinder.x")?;
+        Ok(())
+    }
+
+    fn wants(&self, step: u64, _: bool) -> bool {
+        step.is_multiple_of(self.every)
+    }
+
+    fn sample(&mut self, t: f64, values: &[f64]) -> Result<Flow, Error> {
+        self.out.push((t, values[self.x]));
+        Ok(Flow::Continue)
+    }
+}
+
 /// Piston positions of the co-simulated rig at every millisecond, and the
 /// wall time of the run.
-fn cosim(ssp: &str, h: f64, stop: f64) -> (Vec<(f64, f64)>, f64) {
-    let system = System::load(&systems().join(ssp), false, 3).expect("built rig");
-    system.initialize(0.0, &[], &[], None).expect("initializes");
-    let x = system.columns().iter().position(|c| c == "cylinder.x").unwrap();
-    let mut out = Vec::new();
-    let mut row = Vec::new();
-    let every = ((1e-3 / h).round() as usize).max(1);
-    let mut k = 0usize;
-    let began = std::time::Instant::now();
-    system.run(0.0, h, stop, Scheme::Jacobi, &[], None, |t, sys| {
-        if k % every == 0 {
-            sys.sample(&mut row)?;
-            out.push((t, row[x]));
-        }
-        k += 1;
-        Ok(())
-    });
-    (out, began.elapsed().as_secs_f64())
+fn cosim(variant: Variant, h: f64, stop: f64) -> (Vec<(f64, f64)>, f64) {
+    let system = System::load(&systems().join(format!("{}.ssp", variant.name())), false, 3).expect("built rig");
+    let settings = Settings { stop_time: Some(stop), step: Some(h), ..Default::default() };
+    let mut positions = Positions { every: ((1e-3 / h).round() as u64).max(1), x: 0, out: Vec::new() };
+    let report = Run::new(&system, &settings).unwrap().execute(&system, &mut [&mut positions]).unwrap();
+    (positions.out, report.wall)
 }
 
 #[test]
 fn position_error_falls_with_the_step_and_is_below_a_tenth_of_a_millimetre_at_the_default() {
     let stop = 2.0;
-    for (ssp, length) in [("rig.ssp", 0.55), ("rig-long.ssp", 3.0)] {
-        let p = rig::RigParams::new(length, Mode::PZ, controller::ControllerParams::DEFAULT.kp, 1.0);
+    for variant in Variant::ALL {
+        let length = variant.tube_length();
+        let p = rig::RigParams::new(variant, Mode::PZ, controller::ControllerParams::DEFAULT.kp, 1.0);
         let began = std::time::Instant::now();
         let reference = rig::reference(&p, stop, 1e-5, 5e-5);
         let reference_wall = began.elapsed().as_secs_f64();
@@ -47,7 +63,7 @@ fn position_error_falls_with_the_step_and_is_below_a_tenth_of_a_millimetre_at_th
         let mut at_default = f64::NAN;
         let mut previous = f64::INFINITY;
         for h in [8e-4, 4e-4, 2e-4, 1e-4, 5e-5] {
-            let (run, wall) = cosim(ssp, h, stop);
+            let (run, wall) = cosim(variant, h, stop);
             let errors: Vec<f64> = run
                 .iter()
                 .map(|(t, x)| {

@@ -1,8 +1,8 @@
-//! `master experiment thesis`: the thesis's matrix on the co-simulated rig.
-//! Two tube lengths (rig.ssp, rig-long.ssp: PZ poles fitted per length),
-//! P, PD and PZ at one equal gain Kp, sine commands at 0.5, 1.0 and 2.5 Hz.
-//! Each case runs one period to settle and three measured periods, and
-//! yields DESIGN §6's measures.
+//! `rig study thesis`: the thesis's matrix on the co-simulated rig, run on
+//! the engine. Two variants (rig.ssp, rig-long.ssp: PZ poles fitted per
+//! length), P, PD and PZ at one equal gain Kp, sine commands at 0.5, 1.0
+//! and 2.5 Hz. Each case runs one period to settle and three measured
+//! periods, and yields DESIGN §6's measures through a [`Metric`].
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
@@ -11,24 +11,24 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-use crate::system::{Ended, Scheme, System};
-use crate::Error;
+use air::{P_ATM, P_SUPPLY, R, T_DEFAULT as T};
+use controller::ControllerParams;
+use master::observer::{find, Column, Ended, Flow, Metric, Metrics};
+use master::run::{Run, Settings};
+use master::system::System;
+use master::Error;
 
-const R: f64 = 287.058;
-const T: f64 = 293.15;
-const P_SUPPLY: f64 = 701_325.0;
-const P_ATM: f64 = 101_325.0;
+use crate::variants::{Variant, STEP};
+
 /// Density of air at ANR conditions (20 °C, 101.325 kPa) [kg/m³].
 const RHO_ANR: f64 = P_ATM / (R * T);
-pub const STEP: f64 = 2e-4;
 pub const FREQUENCIES: [f64; 3] = [0.5, 1.0, 2.5];
 pub const CONTROLLERS: [(&str, i32); 3] = [("P", 0), ("PD", 1), ("PZ", 2)];
-pub const TUBES: [(&str, f64); 2] = [("rig", 0.55), ("rig-long", 3.0)];
 
 /// What one case measured, over the three periods after the first.
 #[derive(Debug, Clone)]
 pub struct Measures {
-    pub tube: f64,
+    pub variant: Variant,
     pub controller: &'static str,
     pub frequency: f64,
     pub e_rms: f64,
@@ -51,107 +51,165 @@ pub struct Measures {
     pub trace: Vec<(f64, f64, f64)>,
 }
 
-/// Runs one case on a loaded rig, just instantiated or reset.
-pub fn run_case(system: &System, tube: (&str, f64), controller: (&'static str, i32), frequency: f64, kp: f64) -> Result<Measures, Error> {
-    let params: Vec<_> = [
-        format!("controller.mode={}", controller.1),
-        format!("controller.Kp={kp}"),
-        format!("controller.ref_frequency={frequency}"),
-    ]
-    .iter()
-    .map(|p| system.check_parameter(p))
-    .collect::<Result<_, _>>()?;
-    let period = 1.0 / frequency;
-    let stop = 4.0 * period;
-    system.initialize(0.0, &params, &[], None)?;
-    let columns = system.columns();
-    let col = |name: &str| {
-        columns.iter().position(|c| c == name).ok_or_else(|| Error::new(format!("the rig has no output {name}")))
-    };
-    let (r_c, x_c, v_c, f_c) = (col("controller.x_ref")?, col("cylinder.x")?, col("cylinder.v")?, col("cylinder.F_pneumatic")?);
-    let (se_c, sr_c) = (col("valve_ext.mdot_supply")?, col("valve_ret.mdot_supply")?);
-    let (ma_c, mb_c) = (col("cylinder.mdot_a")?, col("cylinder.mdot_b")?);
-    let (pa_c, pb_c) = (col("cylinder.p_a")?, col("cylinder.p_b")?);
-    // The rig's cylinder geometry, for the chambers' content.
-    let geometry = cylinder::CylinderParams::DEFAULT;
-    let content = |row: &[f64]| {
-        (row[pa_c] * geometry.volume_a(row[x_c]) + row[pb_c] * geometry.volume_b(row[x_c])) / (R * T)
-    };
-    let mut content_start: Option<f64> = None;
-    let mut content_end = 0.0;
-    let mut chamber_inflow = 0.0;
+/// DESIGN §6's measures, integrated over the communication points after
+/// the first period.
+struct ThesisMetric {
+    frequency: f64,
+    period: f64,
+    columns: [usize; 11],
+    m: Measures,
+    sums: [f64; 5],
+    n: usize,
+    content_start: Option<f64>,
+    content_end: f64,
+    chamber_inflow: f64,
+    calls: usize,
+}
 
-    let mut m = Measures {
-        tube: tube.1,
-        controller: controller.0,
-        frequency,
-        e_rms: 0.0,
-        e_max: 0.0,
-        phase_lag: 0.0,
-        air_kg: 0.0,
-        air_nl: 0.0,
-        exergy: 0.0,
-        work: 0.0,
-        fluid_in: 0.0,
-        eta_cylinder: 0.0,
-        eta_system: 0.0,
-        chamber_residual: 0.0,
-        trace: Vec::new(),
-    };
-    let (mut se, mut n) = (0.0, 0usize);
-    let (mut xr, mut xi, mut rr, mut ri) = (0.0, 0.0, 0.0, 0.0);
-    let mut row = Vec::new();
-    let mut calls = 0usize;
-    let w = 2.0 * PI * frequency;
-    let ended = system.run(0.0, STEP, stop, Scheme::Jacobi, &[], None, |t, sys| {
-        sys.sample(&mut row)?;
-        if calls.is_multiple_of(5) {
+impl ThesisMetric {
+    /// The chambers' air content p·V/(R·T) at a point, with the rig's geometry.
+    fn content(&self, row: &[f64]) -> f64 {
+        let [.., x, pa, pb] = self.columns;
+        let geometry = cylinder::CylinderParams::DEFAULT;
+        (row[pa] * geometry.volume_a(row[x]) + row[pb] * geometry.volume_b(row[x])) / (R * T)
+    }
+}
+
+impl Metric for ThesisMetric {
+    fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
+        let names = [
+            "controller.x_ref",
+            "cylinder.v",
+            "cylinder.F_pneumatic",
+            "valve_ext.mdot_supply",
+            "valve_ret.mdot_supply",
+            "cylinder.mdot_a",
+            "cylinder.mdot_b",
+            "cylinder.x",
+            "cylinder.x",
+            "cylinder.p_a",
+            "cylinder.p_b",
+        ];
+        for (slot, name) in self.columns.iter_mut().zip(names) {
+            *slot = find(columns, name)?;
+        }
+        Ok(())
+    }
+
+    fn observe(&mut self, t: f64, row: &[f64]) -> Flow {
+        let [r_c, v_c, f_c, se_c, sr_c, ma_c, mb_c, x_c, ..] = self.columns;
+        let m = &mut self.m;
+        if self.calls.is_multiple_of(5) {
             m.trace.push((t, row[r_c], row[x_c]));
         }
-        calls += 1;
-        if t > period + 1e-9 {
+        self.calls += 1;
+        let w = 2.0 * PI * self.frequency;
+        if t > self.period + 1e-9 {
             // Measures over whole periods: rectangle rule on the step's end values.
             let e = row[r_c] - row[x_c];
-            se += e * e;
-            n += 1;
+            let [se, xr, xi, rr, ri] = &mut self.sums;
+            *se += e * e;
+            self.n += 1;
             m.e_max = m.e_max.max(e.abs());
-            xr += (row[x_c]) * (w * t).cos();
-            xi += (row[x_c]) * (w * t).sin();
-            rr += row[r_c] * (w * t).cos();
-            ri += row[r_c] * (w * t).sin();
+            *xr += (row[x_c]) * (w * t).cos();
+            *xi += (row[x_c]) * (w * t).sin();
+            *rr += row[r_c] * (w * t).cos();
+            *ri += row[r_c] * (w * t).sin();
             let supply = row[se_c] + row[sr_c];
             m.air_kg += supply * STEP;
             m.exergy += supply * R * T * (P_SUPPLY / P_ATM).ln() * STEP;
             m.work += (row[f_c] * row[v_c]).max(0.0) * STEP;
             // Chamber inflow is the negative of the flow into the tubes.
             m.fluid_in += R * T * ((-row[ma_c]).max(0.0) + (-row[mb_c]).max(0.0)) * STEP;
-            chamber_inflow += -(row[ma_c] + row[mb_c]) * STEP;
-            content_end = content(&row);
+            self.chamber_inflow += -(row[ma_c] + row[mb_c]) * STEP;
+            self.content_end = self.content(row);
         } else {
-            content_start = Some(content(&row));
+            self.content_start = Some(self.content(row));
         }
-        Ok(())
-    });
-    match ended {
-        Ended::Completed => {}
-        Ended::TerminatedBy { instance, time } => {
-            return Err(Error::new(format!("{instance} ended the simulation early at {time}")));
-        }
-        Ended::Failed { time, error } => return Err(Error::new(format!("at t = {time}: {error}"))),
+        Flow::Continue
     }
-    m.e_rms = (se / n.max(1) as f64).sqrt();
-    m.chamber_residual = chamber_inflow - (content_end - content_start.unwrap_or(content_end));
-    // Phase of each fundamental; the lag is r's phase minus x's.
-    let lag = (ri.atan2(rr) - xi.atan2(xr)).to_degrees();
-    m.phase_lag = -((lag + 180.0).rem_euclid(360.0) - 180.0);
-    m.air_nl = m.air_kg / RHO_ANR * 1000.0;
-    m.eta_cylinder = if m.fluid_in > 0.0 { m.work / m.fluid_in } else { 0.0 };
-    m.eta_system = if m.exergy > 0.0 { m.work / m.exergy } else { 0.0 };
-    Ok(m)
+
+    fn results(&self) -> Vec<(String, f64)> {
+        let m = self.measures();
+        vec![("e_rms".into(), m.e_rms), ("e_max".into(), m.e_max), ("eta_cylinder".into(), m.eta_cylinder)]
+    }
 }
 
-/// One run of a study: tube, controller, frequency [Hz] and gain [A/m].
-pub type Case = ((&'static str, f64), (&'static str, i32), f64, f64);
+impl ThesisMetric {
+    fn measures(&self) -> Measures {
+        let mut m = self.m.clone();
+        let [se, xr, xi, rr, ri] = self.sums;
+        m.e_rms = (se / self.n.max(1) as f64).sqrt();
+        m.chamber_residual = self.chamber_inflow - (self.content_end - self.content_start.unwrap_or(self.content_end));
+        // Phase of each fundamental; the lag is r's phase minus x's.
+        let lag = (ri.atan2(rr) - xi.atan2(xr)).to_degrees();
+        m.phase_lag = -((lag + 180.0).rem_euclid(360.0) - 180.0);
+        m.air_nl = m.air_kg / RHO_ANR * 1000.0;
+        m.eta_cylinder = if m.fluid_in > 0.0 { m.work / m.fluid_in } else { 0.0 };
+        m.eta_system = if m.exergy > 0.0 { m.work / m.exergy } else { 0.0 };
+        m
+    }
+}
+
+/// Runs one case on a loaded rig, just instantiated or reset.
+pub fn run_case(
+    system: &System,
+    variant: Variant,
+    controller: (&'static str, i32),
+    frequency: f64,
+    kp: f64,
+) -> Result<Measures, Error> {
+    let period = 1.0 / frequency;
+    let settings = Settings {
+        stop_time: Some(4.0 * period),
+        step: Some(STEP),
+        parameters: vec![
+            ("controller.mode".into(), controller.1.to_string()),
+            ("controller.Kp".into(), kp.to_string()),
+            ("controller.ref_frequency".into(), frequency.to_string()),
+        ],
+        ..Default::default()
+    };
+    let run = Run::new(system, &settings)?;
+    let mut metric = ThesisMetric {
+        frequency,
+        period,
+        columns: [0; 11],
+        m: Measures {
+            variant,
+            controller: controller.0,
+            frequency,
+            e_rms: 0.0,
+            e_max: 0.0,
+            phase_lag: 0.0,
+            air_kg: 0.0,
+            air_nl: 0.0,
+            exergy: 0.0,
+            work: 0.0,
+            fluid_in: 0.0,
+            eta_cylinder: 0.0,
+            eta_system: 0.0,
+            chamber_residual: 0.0,
+            trace: Vec::new(),
+        },
+        sums: [0.0; 5],
+        n: 0,
+        content_start: None,
+        content_end: 0.0,
+        chamber_inflow: 0.0,
+        calls: 0,
+    };
+    let report = run.execute(system, &mut [&mut Metrics(vec![&mut metric])])?;
+    match report.ended {
+        Ended::Completed => Ok(metric.measures()),
+        Ended::Stopped { time } => Err(Error::new(format!("the run stopped early at {time}"))),
+        Ended::TerminatedBy { instance, time } => Err(Error::new(format!("{instance} ended the simulation early at {time}"))),
+        Ended::Failed { time, error } => Err(Error::new(format!("at t = {time}: {error}"))),
+    }
+}
+
+/// One run of a study: variant, controller, frequency [Hz] and gain [A/m].
+pub type Case = (Variant, (&'static str, i32), f64, f64);
 
 /// Runs every case, `jobs` at a time, and gives the measures in the cases'
 /// order: the same for any `jobs`.
@@ -185,15 +243,15 @@ fn take_cases(
     let mut loaded: HashMap<&str, System> = HashMap::new();
     loop {
         let k = next.fetch_add(1, Ordering::Relaxed);
-        let Some(&(tube, controller, frequency, kp)) = cases.get(k) else { return };
-        let system = match loaded.remove(tube.0) {
+        let Some(&(variant, controller, frequency, kp)) = cases.get(k) else { return };
+        let system = match loaded.remove(variant.name()) {
             Some(system) if system.reset().is_ok() => Ok(system),
-            _ => System::load(&systems.join(format!("{}.ssp", tube.0)), false, 3),
+            _ => System::load(&systems.join(format!("{}.ssp", variant.name())), false, 3),
         };
         let measured = system.and_then(|system| {
-            let measured = run_case(&system, tube, controller, frequency, kp);
+            let measured = run_case(&system, variant, controller, frequency, kp);
             if measured.is_ok() {
-                loaded.insert(tube.0, system);
+                loaded.insert(variant.name(), system);
             }
             measured
         });
@@ -207,52 +265,28 @@ fn take_cases(
     }
 }
 
-/// Runs the whole matrix and each controller's gain scan, `jobs` runs at a
-/// time, and writes DIR/summary.csv, DIR/summary.md and the plots.
-pub fn thesis(systems: &Path, out: &Path, kp: f64, jobs: usize) -> Result<Vec<Measures>, Error> {
-    std::fs::create_dir_all(out).map_err(|e| Error::new(format!("cannot create {}: {e}", out.display())))?;
-    let mut cases: Vec<Case> = Vec::new();
-    for tube in TUBES {
-        for controller in CONTROLLERS {
-            for frequency in FREQUENCIES {
-                cases.push((tube, controller, frequency, kp));
-            }
-        }
-    }
-    let matrix = cases.len();
-    for tube in TUBES {
-        for controller in CONTROLLERS {
-            for gain in GAINS {
-                cases.push((tube, controller, 1.0, gain));
-            }
-        }
-    }
-    let bar = indicatif::ProgressBar::new(cases.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs (the matrix, then each controller's gain scan)")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let mut results = run_cases(systems, &cases, jobs, &bar)?;
-    bar.finish_and_clear();
-    let scan = results.split_off(matrix);
-    let best = best_gains(&cases[matrix..], scan);
-    write_csv(&out.join("summary.csv"), &results)?;
-    std::fs::write(out.join("summary.md"), summary_markdown(&results, kp, &best))
-        .map_err(|e| Error::new(format!("cannot write summary.md: {e}")))?;
-    crate::plot::thesis_plots(out, &results)?;
-    Ok(results)
-}
-
-fn write_csv(path: &PathBuf, results: &[Measures]) -> Result<(), Error> {
+pub fn write_csv(path: &PathBuf, results: &[Measures]) -> Result<(), Error> {
     let mut w = csv::Writer::from_path(path).map_err(|e| Error::new(format!("cannot write {}: {e}", path.display())))?;
     let header = [
-        "tube_m", "controller", "frequency_hz", "e_rms_m", "e_max_m", "phase_lag_deg", "air_kg", "air_nl", "exergy_j",
-        "work_j", "fluid_energy_in_j", "eta_cylinder", "eta_system", "chamber_mass_residual_kg",
+        "tube_m",
+        "controller",
+        "frequency_hz",
+        "e_rms_m",
+        "e_max_m",
+        "phase_lag_deg",
+        "air_kg",
+        "air_nl",
+        "exergy_j",
+        "work_j",
+        "fluid_energy_in_j",
+        "eta_cylinder",
+        "eta_system",
+        "chamber_mass_residual_kg",
     ];
     w.write_record(header).map_err(|e| Error::new(e.to_string()))?;
     for m in results {
         let fields = [
-            m.tube.to_string(),
+            m.variant.tube_length().to_string(),
             m.controller.to_string(),
             m.frequency.to_string(),
             format!("{:e}", m.e_rms),
@@ -272,10 +306,10 @@ fn write_csv(path: &PathBuf, results: &[Measures]) -> Result<(), Error> {
     w.flush().map_err(|e| Error::new(e.to_string()))
 }
 
-fn find<'a>(results: &'a [Measures], tube: f64, controller: &str, f: f64) -> &'a Measures {
+fn case<'a>(results: &'a [Measures], variant: Variant, controller: &str, f: f64) -> &'a Measures {
     results
         .iter()
-        .find(|m| m.tube == tube && m.controller == controller && m.frequency == f)
+        .find(|m| m.variant == variant && m.controller == controller && m.frequency == f)
         .expect("every case of the matrix runs")
 }
 
@@ -292,9 +326,9 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
-/// A case whose peak error exceeds half the amplitude is in a limit cycle.
+/// A case whose peak error exceeds half the command's amplitude is in a limit cycle.
 pub fn limit_cycle(m: &Measures) -> bool {
-    m.e_max > 0.5 * 0.02
+    m.e_max > 0.5 * ControllerParams::DEFAULT.ref_amplitude
 }
 
 /// Gains scanned for each controller's own best stable gain.
@@ -302,22 +336,22 @@ pub const GAINS: [f64; 7] = [5.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0];
 
 /// For each tube and controller at 1 Hz: the gain with the lowest RMS error
 /// among the runs that do not limit-cycle, from the scan's cases and measures.
-pub fn best_gains(cases: &[Case], scan: Vec<Measures>) -> Vec<(f64, &'static str, f64, Measures)> {
-    let mut best: Vec<(f64, &'static str, f64, Measures)> = Vec::new();
-    for (&(tube, controller, _, kp), m) in cases.iter().zip(scan) {
+pub fn best_gains(cases: &[Case], scan: Vec<Measures>) -> Vec<(Variant, &'static str, f64, Measures)> {
+    let mut best: Vec<(Variant, &'static str, f64, Measures)> = Vec::new();
+    for (&(variant, controller, _, kp), m) in cases.iter().zip(scan) {
         if limit_cycle(&m) {
             continue;
         }
-        match best.iter_mut().find(|b| b.0 == tube.1 && b.1 == controller.0) {
-            Some(b) if m.e_rms < b.3.e_rms => *b = (tube.1, controller.0, kp, m),
+        match best.iter_mut().find(|b| b.0 == variant && b.1 == controller.0) {
+            Some(b) if m.e_rms < b.3.e_rms => *b = (variant, controller.0, kp, m),
             Some(_) => {}
-            None => best.push((tube.1, controller.0, kp, m)),
+            None => best.push((variant, controller.0, kp, m)),
         }
     }
     best
 }
 
-pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, Measures)]) -> String {
+pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(Variant, &str, f64, Measures)]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# The thesis matrix on the co-simulated rig\n");
     let _ = writeln!(
@@ -338,7 +372,7 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, 
         let _ = writeln!(
             s,
             "| {} m | {}{} | {} | {:.2} | {:.2} | {:.1} | {:.3} | {:.2} | {:.3} | {:.1} | {:.2} | {:.1} |",
-            m.tube,
+            m.variant.tube_length(),
             m.controller,
             if limit_cycle(m) { " (limit cycle)" } else { "" },
             m.frequency,
@@ -354,8 +388,10 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, 
         );
     }
     let _ = writeln!(s, "\n## Against the thesis's claims\n");
-    for tube in [0.55, 3.0] {
-        let (p, pd, pz) = (find(results, tube, "P", 1.0), find(results, tube, "PD", 1.0), find(results, tube, "PZ", 1.0));
+    for variant in Variant::ALL {
+        let tube = variant.tube_length();
+        let (p, pd, pz) =
+            (case(results, variant, "P", 1.0), case(results, variant, "PD", 1.0), case(results, variant, "PZ", 1.0));
         let (vs_p, vs_pd) = (change(pz.e_rms, p.e_rms), change(pz.e_rms, pd.e_rms));
         let _ = writeln!(
             s,
@@ -366,8 +402,10 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, 
             verdict(vs_p < 0.0 && vs_pd < 0.0)
         );
     }
-    for tube in [0.55, 3.0] {
-        let (p, pd, pz) = (find(results, tube, "P", 2.5), find(results, tube, "PD", 2.5), find(results, tube, "PZ", 2.5));
+    for variant in Variant::ALL {
+        let tube = variant.tube_length();
+        let (p, pd, pz) =
+            (case(results, variant, "P", 2.5), case(results, variant, "PD", 2.5), case(results, variant, "PZ", 2.5));
         let unstable: Vec<&str> = [p, pd, pz].iter().filter(|m| limit_cycle(m)).map(|m| m.controller).collect();
         if !unstable.is_empty() {
             let _ = writeln!(
@@ -376,7 +414,12 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, 
                  not comparable here: {} limit-cycle at this gain (RMS error {}), so their large mechanical work is \
                  oscillation, not tracking; PZ tracks at {:.2} mm with η_cyl {:.1} %.",
                 unstable.join(" and "),
-                [p, pd, pz].iter().filter(|m| limit_cycle(m)).map(|m| format!("{:.1} mm", m.e_rms * 1e3)).collect::<Vec<_>>().join(", "),
+                [p, pd, pz]
+                    .iter()
+                    .filter(|m| limit_cycle(m))
+                    .map(|m| format!("{:.1} mm", m.e_rms * 1e3))
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 pz.e_rms * 1e3,
                 100.0 * pz.eta_cylinder
             );
@@ -393,11 +436,11 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, 
         );
     }
     for f in FREQUENCIES {
-        let (short, long) = (find(results, 0.55, "PZ", f), find(results, 3.0, "PZ", f));
+        let (short, long) = (case(results, Variant::Short, "PZ", f), case(results, Variant::Long, "PZ", f));
         let others: Vec<String> = ["P", "PD"]
             .iter()
             .map(|c| {
-                let (a, b) = (find(results, 3.0, c, f), find(results, 0.55, c, f));
+                let (a, b) = (case(results, Variant::Long, c, f), case(results, Variant::Short, c, f));
                 format!("{c} {:.2} against {:.2} mm", a.e_rms * 1e3, b.e_rms * 1e3)
             })
             .collect();
@@ -417,10 +460,11 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(f64, &str, f64, 
     let _ = writeln!(s, "Gains scanned: {:?} A/m; best = lowest RMS error without a limit cycle.\n", GAINS);
     let _ = writeln!(s, "| tube | controller | best Kp [A/m] | e_rms [mm] | e_max [mm] | η_cyl [%] |");
     let _ = writeln!(s, "|---|---|---|---|---|---|");
-    for (tube, controller, kp, m) in best {
+    for (variant, controller, kp, m) in best {
         let _ = writeln!(
             s,
-            "| {tube} m | {controller} | {kp} | {:.2} | {:.2} | {:.1} |",
+            "| {} m | {controller} | {kp} | {:.2} | {:.2} | {:.1} |",
+            variant.tube_length(),
             m.e_rms * 1e3,
             m.e_max * 1e3,
             100.0 * m.eta_cylinder

@@ -1,16 +1,22 @@
-//! The rig as an SSP 1.0 system (DESIGN §1, §5): six components and the
-//! connection table. Two variants: short tubes (0.55 m) and long tubes
-//! (3.0 m) with the PZ plant poles fitted for them.
+//! The rig as an SSP 1.0 system (DESIGN §1, §5): six components, the
+//! connection table, and two variants: short tubes (0.55 m) and long tubes
+//! (3.0 m), each binding its tube length and the PZ plant poles fitted for
+//! it. The SSD writer and the monolithic reference take a variant's values
+//! from the same place, [`Variant::bindings`].
 //!
 //! Connectors are declared for what is connected and for the parameters the
 //! SSD binds, not for unconnected inputs (fmpy's SSP reader mis-wires
 //! those). A master should take each component's full interface from its
 //! FMU's modelDescription.
 
+use std::sync::OnceLock;
+
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
 use fmi2_export::model_description::real_text;
+
+use crate::plant::{designed_poles, PlantPoles};
 
 /// The variants of the rig.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,6 +26,13 @@ pub enum Variant {
 }
 
 impl Variant {
+    pub const ALL: [Variant; 2] = [Variant::Short, Variant::Long];
+
+    /// The variant whose SSD has this name (`rig`, `rig-long`).
+    pub fn named(name: &str) -> Option<Variant> {
+        Variant::ALL.into_iter().find(|v| v.name() == name)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Variant::Short => "rig",
@@ -32,6 +45,26 @@ impl Variant {
             Variant::Short => 0.55,
             Variant::Long => 3.0,
         }
+    }
+
+    /// The PZ design for this variant's tubes (fitted once per process).
+    pub fn poles(self) -> PlantPoles {
+        static POLES: [OnceLock<PlantPoles>; 2] = [OnceLock::new(), OnceLock::new()];
+        *POLES[self as usize].get_or_init(|| {
+            let tube = tube::TubeParams { length: self.tube_length(), ..tube::TubeParams::DEFAULT };
+            designed_poles(&cylinder::CylinderParams::DEFAULT, &tube)
+        })
+    }
+
+    /// The values the variant's SSD binds: (component, variable, value).
+    pub fn bindings(self) -> Vec<(&'static str, &'static str, f64)> {
+        let poles = self.poles();
+        vec![
+            ("controller", "omega_p", poles.omega),
+            ("controller", "zeta_p", poles.zeta),
+            ("tube_a", "length", self.tube_length()),
+            ("tube_b", "length", self.tube_length()),
+        ]
     }
 }
 
@@ -72,17 +105,9 @@ pub const COMPONENTS: [(&str, &str); 6] = [
 /// The communication step the rig is meant to run at [s].
 pub const STEP: f64 = 2e-4;
 
-/// Parameters the SSD binds, per component.
+/// Parameters the SSD binds on one component.
 fn parameters(variant: Variant, component: &str) -> Vec<(&'static str, f64)> {
-    match component {
-        "tube_a" | "tube_b" => vec![("length", variant.tube_length())],
-        "controller" => {
-            let tube = tube::TubeParams { length: variant.tube_length(), ..tube::TubeParams::DEFAULT };
-            let poles = controller::plant::designed_poles(&cylinder::CylinderParams::DEFAULT, &tube);
-            vec![("omega_p", poles.omega), ("zeta_p", poles.zeta)]
-        }
-        _ => vec![],
-    }
+    variant.bindings().into_iter().filter(|b| b.0 == component).map(|(_, var, value)| (var, value)).collect()
 }
 
 fn connectors(component: &str) -> Vec<(&'static str, &'static str)> {
@@ -154,7 +179,9 @@ pub fn ssd(variant: Variant) -> String {
                 ev(&mut w, Event::Empty(real));
                 ev(&mut w, Event::End(BytesEnd::new("ssv:Parameter")));
             }
-            for end in ["ssv:Parameters", "ssv:ParameterSet", "ssd:ParameterValues", "ssd:ParameterBinding", "ssd:ParameterBindings"] {
+            for end in
+                ["ssv:Parameters", "ssv:ParameterSet", "ssd:ParameterValues", "ssd:ParameterBinding", "ssd:ParameterBindings"]
+            {
                 ev(&mut w, Event::End(BytesEnd::new(end)));
             }
         }
@@ -169,18 +196,18 @@ pub fn ssd(variant: Variant) -> String {
     }
     ev(&mut w, Event::End(BytesEnd::new("ssd:Connections")));
     ev(&mut w, Event::End(BytesEnd::new("ssd:System")));
-    // The step a master should use, in an annotation of ours.
+    // The step and scheme the rig is meant to run with, in the engine's annotation.
     let mut experiment = BytesStart::new("ssd:DefaultExperiment");
     experiment.extend_attributes([("startTime", "0"), ("stopTime", "3")]);
     ev(&mut w, Event::Start(experiment));
     ev(&mut w, Event::Start(BytesStart::new("ssd:Annotations")));
     let mut annotation = BytesStart::new("ssc:Annotation");
-    annotation.push_attribute(("type", "org.pneumatic-rig.master"));
+    annotation.push_attribute(("type", master::spec::RUN_ANNOTATION));
     ev(&mut w, Event::Start(annotation));
-    let mut step = BytesStart::new("rig:CommunicationStep");
+    let mut run = BytesStart::new("fmimaster:Run");
     let size = real_text(STEP);
-    step.extend_attributes([("xmlns:rig", "urn:pneumatic-rig:master"), ("size", size.as_str())]);
-    ev(&mut w, Event::Empty(step));
+    run.extend_attributes([("xmlns:fmimaster", "urn:fmimaster"), ("step", size.as_str()), ("scheme", "jacobi")]);
+    ev(&mut w, Event::Empty(run));
     ev(&mut w, Event::End(BytesEnd::new("ssc:Annotation")));
     ev(&mut w, Event::End(BytesEnd::new("ssd:Annotations")));
     ev(&mut w, Event::End(BytesEnd::new("ssd:DefaultExperiment")));
@@ -188,4 +215,50 @@ pub fn ssd(variant: Variant) -> String {
     let mut text = String::from_utf8(w.into_inner()).expect("utf-8");
     text.push('\n');
     text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmi2_export::variables::Causality;
+    use fmi2_export::{Model, StaticModel};
+
+    #[test]
+    fn the_reviewed_ssds_are_what_the_code_writes() {
+        for variant in Variant::ALL {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../xml/{}.ssd", variant.name()));
+            let reviewed = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert!(
+                reviewed == ssd(variant),
+                "{} differs from the SSD the code writes; review and run `target/release/rig ssd --out xml`",
+                path.display()
+            );
+        }
+    }
+
+    #[test]
+    fn the_rig_connects_every_input_but_the_load_and_the_external_reference() {
+        fn inputs<M: StaticModel>() -> Vec<String> {
+            M::with_start_values()
+                .variables()
+                .iter()
+                .filter(|v| v.causality == Causality::Input)
+                .map(|v| v.name.to_string())
+                .collect()
+        }
+        for (component, fmu) in COMPONENTS {
+            let names = match fmu {
+                "valve" => inputs::<valve::fmu::ValveFmu>(),
+                "tube" => inputs::<tube::fmu::TubeFmu>(),
+                "cylinder" => inputs::<cylinder::fmu::CylinderFmu>(),
+                _ => inputs::<controller::fmu::ControllerFmu>(),
+            };
+            for input in names {
+                let connected = CONNECTIONS.iter().filter(|c| c.2 == component && c.3 == input).count();
+                let free = (component, input.as_str()) == ("cylinder", "F_load")
+                    || (component, input.as_str()) == ("controller", "x_ref_in");
+                assert_eq!(connected, if free { 0 } else { 1 }, "{component}.{input}");
+            }
+        }
+    }
 }

@@ -1,0 +1,550 @@
+//! A system as a typed specification, before anything is loaded: its
+//! components (name, FMU source, parameter bindings), its connections and
+//! its run defaults. An SSP 1.0 `.ssd` (with `.ssv` files) is read into it
+//! in two passes: a structural one that refuses, with its line, what is
+//! malformed or what this master does not support, and serde for the
+//! content. Annotations and geometry are ignored, as SSP intends; so is
+//! any element outside the SSP namespaces.
+//!
+//! The run defaults come from an annotation of type [`RUN_ANNOTATION`] on
+//! the DefaultExperiment: `<fmimaster:Run step="2e-4" scheme="jacobi"/>`.
+
+use std::path::{Component as PathPart, Path, PathBuf};
+
+use quick_xml::events::Event;
+use serde::Deserialize;
+
+use crate::value::Kind;
+use crate::Error;
+
+/// The annotation type this master reads.
+pub const RUN_ANNOTATION: &str = "org.fmimaster.run";
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scheme {
+    Jacobi,
+    GaussSeidel,
+}
+
+impl Scheme {
+    pub fn parse(text: &str) -> Option<Scheme> {
+        match text {
+            "jacobi" => Some(Scheme::Jacobi),
+            "gauss-seidel" => Some(Scheme::GaussSeidel),
+            _ => None,
+        }
+    }
+}
+
+/// One parameter value as the system file gives it: its declared kind and
+/// its text, parsed against the FMU variable's type when the system is built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterSpec {
+    pub name: String,
+    pub kind: Kind,
+    pub text: String,
+    /// Where it was bound, for error messages.
+    pub origin: String,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComponentSpec {
+    pub name: String,
+    /// The FMU, resolved inside the system's folder or package.
+    pub source: PathBuf,
+    pub parameters: Vec<ParameterSpec>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConnectionSpec {
+    pub from: (String, String),
+    pub to: (String, String),
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SystemSpec {
+    pub name: String,
+    pub components: Vec<ComponentSpec>,
+    pub connections: Vec<ConnectionSpec>,
+    pub start_time: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub step: Option<f64>,
+    pub scheme: Option<Scheme>,
+}
+
+// ----- pass 1: structure -----------------------------------------------------
+
+const SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
+const SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+const SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+const SSM: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping";
+
+/// SSP elements this master reads.
+const READ: &[&str] = &[
+    "SystemStructureDescription",
+    "System",
+    "Elements",
+    "Component",
+    "Connectors",
+    "Connector",
+    "ParameterBindings",
+    "ParameterBinding",
+    "ParameterValues",
+    "ParameterSet",
+    "Parameters",
+    "Parameter",
+    "Connections",
+    "Connection",
+    "DefaultExperiment",
+    "Real",
+    "Integer",
+    "Boolean",
+    "String",
+    "Enumeration",
+    "Binary",
+    "Units",
+    "Unit",
+    "BaseUnit",
+];
+/// SSP elements that do not change what runs, skipped with their content.
+const IGNORED: &[&str] = &[
+    "Annotations",
+    "Annotation",
+    "ElementGeometry",
+    "ConnectorGeometry",
+    "ConnectionGeometry",
+    "SystemGeometry",
+    "GraphicalElements",
+    "Note",
+];
+
+fn line_of(xml: &str, position: u64) -> usize {
+    xml.as_bytes()[..(position as usize).min(xml.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+/// Refuses malformed XML, unknown SSP elements and what is not supported,
+/// each with its line.
+fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
+    let mut reader = quick_xml::NsReader::from_str(xml);
+    let mut stack: Vec<String> = Vec::new();
+    let mut skipping: Option<usize> = None;
+    let mut seen_root = false;
+    loop {
+        let position = reader.buffer_position();
+        let (resolve, event) = match reader.read_resolved_event() {
+            Ok(read) => read,
+            Err(e) => {
+                return Err(Error::new(format!("{what}: invalid XML at line {}: {e}", line_of(xml, reader.error_position()))))
+            }
+        };
+        let at = || format!("{what}, line {}", line_of(xml, position));
+        match event {
+            Event::Start(ref e) | Event::Empty(ref e) => {
+                let empty = matches!(event, Event::Empty(_));
+                let local = e.local_name().as_ref().to_string();
+                let namespace = match resolve {
+                    quick_xml::name::ResolveResult::Bound(ns) => ns.as_ref().to_string(),
+                    _ => String::new(),
+                };
+                if stack.is_empty() {
+                    if local != root {
+                        return Err(Error::new(format!(
+                            "{what} is not an SSP {}",
+                            if root == "ParameterSet" { "parameter set (.ssv)" } else { "system structure description" }
+                        )));
+                    }
+                    seen_root = true;
+                }
+                let parent = stack.last().map(String::as_str).unwrap_or("");
+                if skipping.is_none() && [SSD, SSC, SSV, SSM].contains(&namespace.as_str()) {
+                    if namespace == SSM || local == "ParameterMapping" {
+                        return Err(Error::new(format!("{}: parameter mappings (.ssm) are not supported", at())));
+                    }
+                    if local.starts_with("SignalDictionar") {
+                        return Err(Error::new(format!("{}: signal dictionaries are not supported", at())));
+                    }
+                    if local.ends_with("Transformation") {
+                        return Err(Error::new(format!("{}: connection transformations ({local}) are not supported", at())));
+                    }
+                    if local == "System" && parent == "Elements" {
+                        return Err(Error::new(format!("{}: nested systems are not supported", at())));
+                    }
+                    if local == "Connectors" && parent == "System" {
+                        return Err(Error::new(format!("{}: system-level connectors are not supported", at())));
+                    }
+                    if local == "ParameterBindings" && parent == "System" {
+                        return Err(Error::new(format!("{}: system-level parameter bindings are not supported", at())));
+                    }
+                    if IGNORED.contains(&local.as_str()) {
+                        if !empty {
+                            skipping = Some(stack.len());
+                        }
+                    } else if !READ.contains(&local.as_str()) {
+                        return Err(Error::new(format!("{}: unknown SSP element <{local}>", at())));
+                    }
+                }
+                if !empty {
+                    stack.push(local);
+                }
+            }
+            Event::End(_) => {
+                stack.pop();
+                if skipping == Some(stack.len()) {
+                    skipping = None;
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    if !seen_root {
+        return Err(Error::new(format!("{what} is not an SSP system structure description")));
+    }
+    if !stack.is_empty() {
+        return Err(Error::new(format!("{what} ends before its elements are closed (truncated?)")));
+    }
+    Ok(())
+}
+
+// ----- pass 2: content -----------------------------------------------------
+
+#[derive(Deserialize)]
+struct Ssd {
+    #[serde(rename = "@name", default)]
+    name: String,
+    #[serde(rename = "System")]
+    system: SsdSystem,
+    #[serde(rename = "DefaultExperiment")]
+    default_experiment: Option<SsdExperiment>,
+}
+
+#[derive(Deserialize)]
+struct SsdSystem {
+    #[serde(rename = "@name", default)]
+    name: String,
+    #[serde(rename = "Elements")]
+    elements: Option<SsdElements>,
+    #[serde(rename = "Connections")]
+    connections: Option<SsdConnections>,
+}
+
+#[derive(Deserialize)]
+struct SsdElements {
+    #[serde(rename = "Component", default)]
+    components: Vec<SsdComponent>,
+}
+
+#[derive(Deserialize)]
+struct SsdComponent {
+    #[serde(rename = "@name")]
+    name: Option<String>,
+    #[serde(rename = "@source")]
+    source: Option<String>,
+    #[serde(rename = "@type")]
+    kind: Option<String>,
+    #[serde(rename = "@implementation")]
+    implementation: Option<String>,
+    #[serde(rename = "ParameterBindings")]
+    bindings: Option<SsdBindings>,
+}
+
+#[derive(Deserialize)]
+struct SsdBindings {
+    #[serde(rename = "ParameterBinding", default)]
+    bindings: Vec<SsdBinding>,
+}
+
+#[derive(Deserialize)]
+struct SsdBinding {
+    #[serde(rename = "@source")]
+    source: Option<String>,
+    #[serde(rename = "@type")]
+    kind: Option<String>,
+    #[serde(rename = "@prefix", default)]
+    prefix: String,
+    #[serde(rename = "ParameterValues")]
+    values: Option<SsdValues>,
+}
+
+#[derive(Deserialize)]
+struct SsdValues {
+    #[serde(rename = "ParameterSet")]
+    set: ParameterSet,
+}
+
+#[derive(Deserialize)]
+struct ParameterSet {
+    #[serde(rename = "Parameters")]
+    parameters: Option<Parameters>,
+}
+
+#[derive(Deserialize)]
+struct Parameters {
+    #[serde(rename = "Parameter", default)]
+    parameters: Vec<Parameter>,
+}
+
+#[derive(Deserialize)]
+struct Parameter {
+    #[serde(rename = "@name")]
+    name: String,
+    #[serde(rename = "Real")]
+    real: Option<ValueAttribute>,
+    #[serde(rename = "Integer")]
+    integer: Option<ValueAttribute>,
+    #[serde(rename = "Boolean")]
+    boolean: Option<ValueAttribute>,
+    #[serde(rename = "String")]
+    string: Option<ValueAttribute>,
+    #[serde(rename = "Enumeration")]
+    enumeration: Option<ValueAttribute>,
+    #[serde(rename = "Binary")]
+    binary: Option<ValueAttribute>,
+}
+
+#[derive(Deserialize)]
+struct ValueAttribute {
+    #[serde(rename = "@value")]
+    value: Option<String>,
+}
+
+#[derive(Deserialize)]
+struct SsdConnections {
+    #[serde(rename = "Connection", default)]
+    connections: Vec<SsdConnection>,
+}
+
+#[derive(Deserialize)]
+struct SsdConnection {
+    #[serde(rename = "@startElement")]
+    start_element: Option<String>,
+    #[serde(rename = "@startConnector")]
+    start_connector: Option<String>,
+    #[serde(rename = "@endElement")]
+    end_element: Option<String>,
+    #[serde(rename = "@endConnector")]
+    end_connector: Option<String>,
+}
+
+#[derive(Deserialize)]
+struct SsdExperiment {
+    #[serde(rename = "@startTime")]
+    start_time: Option<String>,
+    #[serde(rename = "@stopTime")]
+    stop_time: Option<String>,
+    #[serde(rename = "Annotations")]
+    annotations: Option<SsdAnnotations>,
+}
+
+#[derive(Deserialize)]
+struct SsdAnnotations {
+    #[serde(rename = "Annotation", default)]
+    annotations: Vec<SsdAnnotation>,
+}
+
+#[derive(Deserialize)]
+struct SsdAnnotation {
+    #[serde(rename = "@type")]
+    kind: String,
+    #[serde(rename = "Run")]
+    run: Option<RunAnnotation>,
+}
+
+#[derive(Deserialize)]
+struct RunAnnotation {
+    #[serde(rename = "@step")]
+    step: Option<String>,
+    #[serde(rename = "@scheme")]
+    scheme: Option<String>,
+}
+
+/// A path the system names, resolved inside `base`: relative, without `..`.
+pub fn inside(base: &Path, named: &str, what: &str) -> Result<PathBuf, Error> {
+    let path = Path::new(named);
+    if named.is_empty() || path.components().any(|c| !matches!(c, PathPart::Normal(_) | PathPart::CurDir)) {
+        return Err(Error::new(format!("{what}: \"{named}\" leaves the system's folder (absolute, or with ..); refused")));
+    }
+    Ok(base.join(path))
+}
+
+fn number(text: Option<&str>, what: &str) -> Result<Option<f64>, Error> {
+    match text {
+        None => Ok(None),
+        Some(t) => t.trim().parse().map(Some).map_err(|_| Error::new(format!("{what}: \"{t}\" is not a number"))),
+    }
+}
+
+fn parameters(set: ParameterSet, prefix: &str, origin: &str) -> Result<Vec<ParameterSpec>, Error> {
+    let mut out = Vec::new();
+    for p in set.parameters.map(|p| p.parameters).unwrap_or_default() {
+        let typed = [(Kind::Real, p.real), (Kind::Integer, p.integer), (Kind::Boolean, p.boolean), (Kind::String, p.string)];
+        if p.enumeration.is_some() || p.binary.is_some() {
+            return Err(Error::new(format!(
+                "{origin}: parameter \"{}\": Enumeration and Binary values are not supported",
+                p.name
+            )));
+        }
+        let mut given = typed.into_iter().filter_map(|(k, v)| v.map(|v| (k, v)));
+        let (kind, value) = given.next().ok_or_else(|| Error::new(format!("{origin}: parameter \"{}\" has no value", p.name)))?;
+        if given.next().is_some() {
+            return Err(Error::new(format!("{origin}: parameter \"{}\" has more than one value", p.name)));
+        }
+        let text =
+            value.value.ok_or_else(|| Error::new(format!("{origin}: parameter \"{}\" lacks its value attribute", p.name)))?;
+        out.push(ParameterSpec { name: format!("{prefix}{}", p.name), kind, text, origin: origin.to_string() });
+    }
+    Ok(out)
+}
+
+fn deserialize<T: serde::de::DeserializeOwned>(xml: &str, what: &str) -> Result<T, Error> {
+    quick_xml::de::from_str(xml).map_err(|e| Error::new(format!("{what}: {e}")))
+}
+
+impl SystemSpec {
+    /// Reads an SSD's text; `base` is the folder its relative paths start
+    /// from (the unpacked package, or the SSD's folder), and nothing outside
+    /// it is read.
+    pub fn from_ssd(xml: &str, base: &Path, what: &str) -> Result<SystemSpec, Error> {
+        check_structure(xml, what, "SystemStructureDescription")?;
+        let ssd: Ssd = deserialize(xml, what)?;
+        let mut spec = SystemSpec { name: if ssd.name.is_empty() { ssd.system.name } else { ssd.name }, ..Default::default() };
+        for c in ssd.system.elements.map(|e| e.components).unwrap_or_default() {
+            let name = c.name.ok_or_else(|| Error::new(format!("{what}: a Component has no name")))?;
+            let source = c.source.ok_or_else(|| Error::new(format!("{what}: component \"{name}\" has no source")))?;
+            let kind = c.kind.unwrap_or_else(|| "application/x-fmu-sharedlibrary".into());
+            if kind != "application/x-fmu-sharedlibrary" {
+                return Err(Error::new(format!("{what}: component \"{name}\" has type {kind}; only FMUs are supported")));
+            }
+            if let Some(i) = c.implementation.filter(|i| i != "CoSimulation" && i != "any") {
+                return Err(Error::new(format!(
+                    "{what}: component \"{name}\" asks for implementation {i}; only CoSimulation is supported"
+                )));
+            }
+            let mut bound = Vec::new();
+            for b in c.bindings.map(|b| b.bindings).unwrap_or_default() {
+                if let Some(t) = b.kind.filter(|t| t != "application/x-ssp-parameter-set") {
+                    return Err(Error::new(format!(
+                        "{what}: component \"{name}\": parameter binding of type {t} is not supported"
+                    )));
+                }
+                match (b.source, b.values) {
+                    (Some(file), None) => {
+                        let origin = format!("{what}: {file}");
+                        let path = inside(base, &file, &format!("{what}: component \"{name}\" parameter file"))?;
+                        let text = std::fs::read_to_string(&path)
+                            .map_err(|e| Error::new(format!("{what}: cannot read parameter file {file}: {e}")))?;
+                        check_structure(&text, &origin, "ParameterSet")?;
+                        bound.extend(parameters(deserialize(&text, &origin)?, &b.prefix, &origin)?);
+                    }
+                    (None, Some(values)) => bound.extend(parameters(values.set, &b.prefix, what)?),
+                    (Some(_), Some(_)) => {
+                        return Err(Error::new(format!(
+                            "{what}: component \"{name}\": a binding has both a source and inline values"
+                        )))
+                    }
+                    (None, None) => return Err(Error::new(format!("{what}: component \"{name}\": a binding has no values"))),
+                }
+            }
+            if spec.components.iter().any(|o: &ComponentSpec| o.name == name) {
+                return Err(Error::new(format!("{what}: two components are named \"{name}\"")));
+            }
+            let source = inside(base, &source, &format!("{what}: component \"{name}\" source"))?;
+            spec.components.push(ComponentSpec { name, source, parameters: bound });
+        }
+        if spec.components.is_empty() {
+            return Err(Error::new(format!("{what} has no components")));
+        }
+        for c in ssd.system.connections.map(|c| c.connections).unwrap_or_default() {
+            let end = |v: Option<String>, k: &str| v.ok_or_else(|| Error::new(format!("{what}: a Connection lacks {k}")));
+            let (sc, ec) = (end(c.start_connector, "startConnector")?, end(c.end_connector, "endConnector")?);
+            let (Some(se), Some(ee)) = (c.start_element, c.end_element) else {
+                return Err(Error::new(format!(
+                    "{what}: connection {sc} -> {ec} ends at a system connector, which is not supported"
+                )));
+            };
+            spec.connections.push(ConnectionSpec { from: (se, sc), to: (ee, ec) });
+        }
+        if let Some(e) = ssd.default_experiment {
+            spec.start_time = number(e.start_time.as_deref(), &format!("{what}: DefaultExperiment startTime"))?;
+            spec.stop_time = number(e.stop_time.as_deref(), &format!("{what}: DefaultExperiment stopTime"))?;
+            for a in e.annotations.map(|a| a.annotations).unwrap_or_default().into_iter().filter(|a| a.kind == RUN_ANNOTATION) {
+                let run = a.run.ok_or_else(|| Error::new(format!("{what}: annotation {RUN_ANNOTATION} has no <Run> element")))?;
+                spec.step = number(run.step.as_deref(), &format!("{what}: {RUN_ANNOTATION} step"))?;
+                if let Some(s) = run.scheme {
+                    spec.scheme = Some(Scheme::parse(&s).ok_or_else(|| {
+                        Error::new(format!("{what}: {RUN_ANNOTATION} scheme \"{s}\" is neither jacobi nor gauss-seidel"))
+                    })?);
+                }
+            }
+        }
+        Ok(spec)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = r#"<?xml version="1.0"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="s">
+  <ssd:System name="s">
+    <ssd:Elements>"#;
+
+    #[test]
+    fn reads_components_connections_bindings_and_the_run_annotation() {
+        let xml = format!(
+            r#"{HEAD}
+      <ssd:Component name="a" source="resources/x.fmu">
+        <ssd:Connectors><ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
+            <ssv:Parameter name="k"><ssv:Real value="2.5"/></ssv:Parameter>
+            <ssv:Parameter name="n"><ssv:Integer value="3"/></ssv:Parameter>
+          </ssv:Parameters></ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+        <ssd:ElementGeometry x1="0" y1="0" x2="1" y2="1"/>
+      </ssd:Component>
+      <ssd:Component name="b" source="resources/x.fmu"/>
+    </ssd:Elements>
+    <ssd:Connections><ssd:Connection startElement="a" startConnector="y" endElement="b" endConnector="u"/></ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="4">
+    <ssd:Annotations><ssc:Annotation type="org.fmimaster.run">
+      <fmimaster:Run xmlns:fmimaster="urn:fmimaster" step="1e-3" scheme="gauss-seidel"/>
+    </ssc:Annotation><ssc:Annotation type="com.other.tool"><other:Thing xmlns:other="urn:x"/></ssc:Annotation></ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>"#
+        );
+        let spec = SystemSpec::from_ssd(&xml, Path::new("/pkg"), "test").unwrap();
+        assert_eq!(spec.components.len(), 2);
+        assert_eq!(spec.components[0].source, Path::new("/pkg/resources/x.fmu"));
+        let bound: Vec<_> = spec.components[0].parameters.iter().map(|p| (p.name.as_str(), p.kind, p.text.as_str())).collect();
+        assert_eq!(bound, vec![("k", Kind::Real, "2.5"), ("n", Kind::Integer, "3")]);
+        assert_eq!(spec.connections, vec![ConnectionSpec { from: ("a".into(), "y".into()), to: ("b".into(), "u".into()) }]);
+        assert_eq!((spec.stop_time, spec.step, spec.scheme), (Some(4.0), Some(1e-3), Some(Scheme::GaussSeidel)));
+    }
+
+    #[test]
+    fn refuses_what_it_does_not_support_and_paths_that_leave_the_package() {
+        let close = "</ssd:Elements></ssd:System></ssd:SystemStructureDescription>";
+        for (body, words) in [
+            (r#"<ssd:Component name="a" source="/etc/x.fmu"/>"#, "leaves the system's folder"),
+            (r#"<ssd:Component name="a" source="../x.fmu"/>"#, "leaves the system's folder"),
+            (
+                r#"<ssd:Component name="a" source="x.fmu"/><ssd:Component name="a" source="x.fmu"/>"#,
+                "two components are named \"a\"",
+            ),
+            (r#"<ssd:System name="inner"/>"#, "line 7: nested systems are not supported"),
+            (r#"<ssd:Frobnicate/>"#, "unknown SSP element <Frobnicate>"),
+            (
+                r#"<ssd:Component name="a" source="x.fmu"><ssd:ParameterBindings><ssd:ParameterBinding source="/etc/passwd"/></ssd:ParameterBindings></ssd:Component>"#,
+                "leaves the system's folder",
+            ),
+        ] {
+            let err = SystemSpec::from_ssd(&format!("{HEAD}\n{body}{close}"), Path::new("/pkg"), "test").unwrap_err();
+            assert!(err.0.contains(words), "{body}: {err}");
+        }
+    }
+}

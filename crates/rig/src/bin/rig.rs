@@ -1,0 +1,117 @@
+//! `rig`: the rig's own tools, on the general engine.
+//!
+//! - `rig study thesis --out DIR [--systems fmu] [--kp 7.5] [--jobs N]`: the
+//!   thesis matrix and each controller's gain scan; writes summary.csv,
+//!   summary.md and the plots.
+//! - `rig ssd --out DIR`: writes the variants' SSDs (rig.ssd, rig-long.ssd).
+//! - `rig reference [--variant rig] [--stop S] [--delta D] [--csv FILE]`: the
+//!   monolithic rig (PZ at the documented equal gain, 1 Hz), its wall time
+//!   and final position, for the benchmark.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use controller::{ControllerParams, Mode};
+use rig::variants::{ssd, Variant};
+
+#[derive(Parser)]
+#[command(name = "rig", about = "The servo-pneumatic rig: studies, system descriptions and the monolithic reference")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a study: `thesis` is the thesis's matrix of tubes, controllers and frequencies.
+    Study {
+        /// The study; only `thesis`.
+        study: String,
+        /// Folder for summary.csv, summary.md and the plots.
+        #[arg(long)]
+        out: PathBuf,
+        /// Folder with rig.ssp and rig-long.ssp.
+        #[arg(long, default_value = "fmu")]
+        systems: PathBuf,
+        /// The equal gain for P, PD and PZ [A/m]; default: the controller FMU's Kp.
+        #[arg(long, default_value_t = ControllerParams::DEFAULT.kp)]
+        kp: f64,
+        /// Runs at a time; default: one per core. The results do not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
+        jobs: Option<u32>,
+    },
+    /// Write the variants' SSDs into a folder.
+    Ssd {
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run the monolithic rig and print its wall time and final position.
+    Reference {
+        /// The variant: rig or rig-long.
+        #[arg(long, default_value = "rig")]
+        variant: String,
+        #[arg(long, default_value_t = 10.0)]
+        stop: f64,
+        /// Internal step [s].
+        #[arg(long, default_value_t = 2e-4)]
+        delta: f64,
+        /// Also write time and piston position every millisecond.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+}
+
+fn variant(name: &str) -> Result<Variant, String> {
+    Variant::named(name).ok_or_else(|| format!("unknown variant \"{name}\"; the variants are rig, rig-long"))
+}
+
+fn main() -> ExitCode {
+    let result = match Cli::parse().command {
+        Command::Study { study, out, systems, kp, jobs } => {
+            if study != "thesis" {
+                Err(format!("unknown study \"{study}\"; the studies are: thesis"))
+            } else {
+                let jobs = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
+                rig::thesis::run(&systems, &out, kp, jobs).map_err(|e| e.to_string()).map(|results| {
+                    println!(
+                        "{} cases; wrote {}/summary.csv, summary.md, tracking.png, errors.png, efficiency.png",
+                        results.len(),
+                        out.display()
+                    )
+                })
+            }
+        }
+        Command::Ssd { out } => Variant::ALL.into_iter().try_for_each(|v| {
+            let path = out.join(format!("{}.ssd", v.name()));
+            std::fs::write(&path, ssd(v)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            println!("wrote {}", path.display());
+            Ok(())
+        }),
+        Command::Reference { variant: name, stop, delta, csv } => variant(&name).and_then(|v| {
+            let params = rig::RigParams::new(v, Mode::PZ, ControllerParams::DEFAULT.kp, 1.0);
+            let began = std::time::Instant::now();
+            let states = rig::reference(&params, stop, delta, 1e-3);
+            let wall = began.elapsed().as_secs_f64();
+            println!("wall {wall:.4} s, final x {:.6} m, {} samples", states.last().map_or(f64::NAN, |s| s.x), states.len());
+            let Some(path) = csv else { return Ok(()) };
+            let write = || -> std::io::Result<()> {
+                let mut out = std::io::BufWriter::new(std::fs::File::create(&path)?);
+                writeln!(out, "time,cylinder.x")?;
+                for s in &states {
+                    writeln!(out, "{},{}", s.t, s.x)?;
+                }
+                out.flush()
+            };
+            write().map_err(|e| format!("cannot write {}: {e}", path.display()))
+        }),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rig: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
