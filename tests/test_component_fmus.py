@@ -2,6 +2,7 @@
 validation, simulation against simple closed-form expectations, refusal of
 bad parameters, and different FMUs side by side in one process."""
 
+import ctypes
 import math
 
 import numpy as np
@@ -199,4 +200,27 @@ def test_a_nan_input_is_refused_by_every_fmu(name, recorder):
             fmu.setReal([slave.vr[first_input]], [float("nan")])
         assert f'"{first_input}"' in recorder.errors()[-1]
     finally:
+        slave.close()
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_a_freed_or_made_up_handle_is_refused_and_a_second_free_is_ignored(name, recorder):
+    slave = Slave(fmu_path(name))
+    try:
+        fmu = slave.instance("freed", recorder)
+        start(fmu)
+        handle = fmu.component
+        fmu.fmi2FreeInstance(handle)
+        fmu.fmi2FreeInstance(handle)  # a glibc double free before the registry
+        logged = len(recorder.messages)
+        assert fmu._functions["fmi2DoStep"](handle, 0.0, 1e-3, 1) == 3
+        assert fmu._functions["fmi2Terminate"](ctypes.c_void_p(0xdeadbeef)) == 3
+        assert len(recorder.messages) == logged, "nothing is logged through an unknown handle"
+        other = slave.instance("after", recorder)
+        start(other)
+        assert other.component != handle, "a new instance never gets a freed handle"
+        assert fmu._functions["fmi2DoStep"](handle, 0.0, 1e-3, 1) == 3
+        other.doStep(0.0, 1e-3)
+    finally:
+        slave.instances = [i for i in slave.instances if i is not fmu]
         slave.close()

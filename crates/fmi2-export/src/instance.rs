@@ -75,8 +75,19 @@ pub struct Instance<M: Model> {
     states: HashSet<usize>,
     /// Keeps the strings returned by fmi2GetString alive until the next call.
     strings: Vec<CString>,
-    /// Table positions of the Real outputs and calculated parameters, checked after every step.
-    results: Vec<usize>,
+    /// Per value reference − 1: where the value lives and when it may be
+    /// set, resolved once so that a get or set is an index and a mask test.
+    access: Vec<Access<M>>,
+    /// The Real outputs and calculated parameters, checked after every step:
+    /// table position and where each lives.
+    results: Vec<(usize, Field<M>)>,
+}
+
+/// A variable as the value functions need it.
+struct Access<M> {
+    field: Field<M>,
+    /// Settable in Instantiated/InitializationMode, and after.
+    settable: [bool; 2],
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
@@ -84,14 +95,15 @@ type Outcome = Result<Status, String>;
 
 impl<M: Model> Instance<M> {
     pub fn new(model: M, logger: Logger, guid: String, resources: Option<PathBuf>) -> Self {
-        let results = model
-            .variables()
+        let table = model.variables();
+        let access = table.iter().map(|v| Access { field: v.field, settable: [v.settable(true), v.settable(false)] }).collect();
+        let results = table
             .iter()
             .enumerate()
             .filter(|(_, v)| {
                 v.field.kind() == Kind::Real && matches!(v.causality, Causality::Output | Causality::CalculatedParameter)
             })
-            .map(|(k, _)| k)
+            .map(|(k, v)| (k, v.field))
             .collect();
         Instance {
             model,
@@ -105,6 +117,7 @@ impl<M: Model> Instance<M> {
             resources,
             states: HashSet::new(),
             strings: Vec::new(),
+            access,
             results,
         }
     }
@@ -217,14 +230,13 @@ impl<M: Model> Instance<M> {
     // ----- values --------------------------------------------------------
 
     /// The table entry of `vr` (not `time`): its position and field.
+    #[inline]
     fn field(&self, vr: u32) -> Result<(usize, Field<M>), String> {
-        let table = self.model.variables();
-        if vr == 0 {
-            return Err("value reference 0 is the independent variable \"time\", which cannot be set".into());
-        }
-        match table.get(vr as usize - 1) {
-            Some(var) => Ok((vr as usize - 1, var.field)),
-            None => Err(format!("unknown value reference {vr}; this FMU's value references are 0..={}", table.len())),
+        let k = (vr as usize).wrapping_sub(1);
+        match self.access.get(k) {
+            Some(a) => Ok((k, a.field)),
+            None if vr == 0 => Err("value reference 0 is the independent variable \"time\", which cannot be set".into()),
+            None => Err(format!("unknown value reference {vr}; this FMU's value references are 0..={}", self.access.len())),
         }
     }
 
@@ -258,6 +270,7 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    #[inline]
     fn real(&mut self, vr: u32) -> Result<f64, String> {
         if vr == 0 {
             return Ok(self.time);
@@ -273,7 +286,10 @@ impl<M: Model> Instance<M> {
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Outcome {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
-            *out = self.real(*vr)?;
+            *out = match self.access.get((*vr as usize).wrapping_sub(1)) {
+                Some(Access { field: Field::Real(f), .. }) => *f(&mut self.model),
+                _ => self.real(*vr)?,
+            };
         }
         Ok(Status::Ok)
     }
@@ -325,8 +341,18 @@ impl<M: Model> Instance<M> {
     }
 
     /// Checks that `vr` may be written now with a value of `kind`.
+    #[inline]
     fn writable(&self, vr: u32, kind: Kind) -> Result<(usize, Field<M>), String> {
         let (k, field) = self.field(vr)?;
+        let initializing = matches!(self.phase, Phase::Instantiated | Phase::InitializationMode);
+        if self.access[k].settable[!initializing as usize] && field.kind() == kind {
+            return Ok((k, field));
+        }
+        self.refuse_set(k, vr, kind)
+    }
+
+    #[cold]
+    fn refuse_set(&self, k: usize, vr: u32, kind: Kind) -> Result<(usize, Field<M>), String> {
         let var = self.variable(k);
         let initializing = matches!(self.phase, Phase::Instantiated | Phase::InitializationMode);
         if !var.settable(initializing) {
@@ -337,10 +363,7 @@ impl<M: Model> Instance<M> {
                 var.causality.as_str()
             ));
         }
-        if field.kind() != kind {
-            return Err(self.wrong_type(k, vr, kind));
-        }
-        Ok((k, field))
+        Err(self.wrong_type(k, vr, kind))
     }
 
     /// A value outside the variable's range is refused when it is set.
@@ -353,15 +376,25 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Outcome {
+        // The common case, a settable Real field and a finite value, is an
+        // index and two tests; anything else goes the slow way for its message.
+        let column = !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) as usize;
         for (vr, value) in vrs.iter().zip(values) {
-            let (k, field) = self.writable(*vr, Kind::Real)?;
-            if !value.is_finite() {
-                return Err(format!("refused {value} for variable \"{}\": values must be finite", self.variable(k).name));
-            }
-            match field {
-                Field::Real(f) => *f(&mut self.model) = *value,
-                Field::Slot(_, slot) => self.model.slots().reals[slot] = *value,
-                _ => unreachable!("writable checked the kind"),
+            match self.access.get((*vr as usize).wrapping_sub(1)) {
+                Some(Access { field: Field::Real(f), settable }) if settable[column] && value.is_finite() => {
+                    *f(&mut self.model) = *value;
+                }
+                _ => {
+                    let (k, field) = self.writable(*vr, Kind::Real)?;
+                    if !value.is_finite() {
+                        return Err(format!("refused {value} for variable \"{}\": values must be finite", self.variable(k).name));
+                    }
+                    match field {
+                        Field::Real(f) => *f(&mut self.model) = *value,
+                        Field::Slot(_, slot) => self.model.slots().reals[slot] = *value,
+                        _ => unreachable!("writable checked the kind"),
+                    }
+                }
             }
         }
         self.dirty = true;
@@ -541,12 +574,14 @@ impl<M: Model> Instance<M> {
     /// A model that computes a NaN or an infinity has failed.
     fn check_results(&mut self) -> Result<(), String> {
         for i in 0..self.results.len() {
-            let k = self.results[i];
-            let field = self.variable(k).field;
-            if let Value::Real(value) = self.read(field) {
-                if !value.is_finite() {
-                    return Err(format!("the model computed {value} for \"{}\"", self.variable(k).name));
-                }
+            let (k, field) = self.results[i];
+            let value = match field {
+                Field::Real(f) => *f(&mut self.model),
+                Field::Slot(_, slot) => self.model.slots().reals[slot],
+                _ => continue,
+            };
+            if !value.is_finite() {
+                return Err(format!("the model computed {value} for \"{}\"", self.variable(k).name));
             }
         }
         Ok(())

@@ -2,7 +2,7 @@
 //! the importer's logger behind a C shim (fmi2CallbackLogger is variadic).
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
-use std::rc::Rc;
+use std::sync::Arc;
 use std::sync::Mutex;
 
 use fmi2_sys::{CallbackFunctions, Component, RawStatus, Status};
@@ -120,7 +120,7 @@ pub enum Step {
 }
 
 pub struct Instance {
-    pub fmu: Rc<Fmu>,
+    pub fmu: Arc<Fmu>,
     component: Component,
     env: Box<Environment>,
     _callbacks: Box<CallbackFunctions>,
@@ -128,7 +128,7 @@ pub struct Instance {
 }
 
 impl Instance {
-    pub fn new(fmu: Rc<Fmu>, name: &str, logging_on: bool, echo_from: RawStatus) -> Result<Instance, Error> {
+    pub fn new(fmu: Arc<Fmu>, name: &str, logging_on: bool, echo_from: RawStatus) -> Result<Instance, Error> {
         let env = Box::new(Environment { name: name.to_string(), echo_from, messages: Mutex::default() });
         let callbacks = Box::new(CallbackFunctions {
             logger: Some(master_logger),

@@ -28,18 +28,17 @@ const PERIOD: u64 = 4096;
 const QUIT: u64 = u64::MAX;
 
 /// The instances, shared with the workers. An [`Instance`] is not `Sync`:
-/// it holds an `Rc` of its FMU and a raw component pointer.
+/// it holds the FMU's raw component pointer.
 struct Instances<'a>(Vec<&'a Instance>);
 
-// SAFETY: the workers only call `Instance::do_step`, which touches the
-// instance's component and its own logger environment (a Mutex), never the
-// `Rc`: nothing clones or drops an instance's `Rc` while the team runs
-// (the team borrows the instances for its whole life). An instance is
-// called from one thread at a time: a worker calls only the instances of
-// its group, and only between the start of a step (`epoch`,
-// release/acquire) and its report (`done`, release/acquire); the calling
-// thread touches them only outside that window, or its own group. FMI 2.0
-// allows different instances on different threads.
+// SAFETY: the workers only call `Instance::do_step`, which calls the FMU
+// through its component pointer and logs into the instance's own
+// environment (a Mutex). An instance is called from one thread at a time:
+// a worker calls only the instances of its group, and only between the
+// start of a step (`epoch`, release/acquire) and its report (`done`,
+// release/acquire); the calling thread touches them only outside that
+// window, or its own group. FMI 2.0 allows different instances of one FMU
+// on different threads.
 unsafe impl Sync for Instances<'_> {}
 
 pub struct Board<'a> {

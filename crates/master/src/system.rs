@@ -13,7 +13,7 @@
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::Path;
-use std::rc::Rc;
+use std::sync::Arc;
 
 use crate::archive::{unpack, Unpacked};
 use crate::fmu::{Fmu, ScalarVariable};
@@ -156,7 +156,7 @@ impl System {
         let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         match extension.as_str() {
             "fmu" => {
-                let fmu = Rc::new(Fmu::open(path)?);
+                let fmu = Arc::new(Fmu::open(path)?);
                 let name = fmu.identifier().to_string();
                 let experiment = fmu.description.default_experiment.clone();
                 let spec = SystemSpec {
@@ -191,7 +191,7 @@ impl System {
     /// instantiates every component, resolves the connections and bindings.
     fn build(
         spec: SystemSpec,
-        mut fmus: HashMap<std::path::PathBuf, Rc<Fmu>>,
+        mut fmus: HashMap<std::path::PathBuf, Arc<Fmu>>,
         logging_on: bool,
         echo_from: i32,
     ) -> Result<System, Error> {
@@ -207,7 +207,7 @@ impl System {
                             c.source.display()
                         )));
                     }
-                    let f = Rc::new(Fmu::open(&c.source)?);
+                    let f = Arc::new(Fmu::open(&c.source)?);
                     fmus.insert(c.source.clone(), f.clone());
                     f
                 }
