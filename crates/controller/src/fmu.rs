@@ -7,6 +7,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Controller, ControllerParams, Mode, Reference};
 
+/// Most samples one doStep may take.
+pub const MAX_SAMPLES_PER_STEP: usize = 1 << 20;
+/// Sample instants are counted exactly up to 2^53.
+const MAX_SAMPLE_INDEX: f64 = 9.007_199_254_740_992e15;
+
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct ControllerFmu {
     x: f64,
@@ -160,6 +165,14 @@ impl StaticModel for ControllerFmu {
     }
 
     fn initialize(&mut self, ctx: &mut Context) -> Result<(), String> {
+        // Sample instants are k·sample_time with k counted exactly in an i64.
+        let samples = ctx.time.abs() / self.params.sample_time;
+        if samples > MAX_SAMPLE_INDEX {
+            return Err(format!(
+                "the start time {} s is {samples:e} sample times from 0; sample instants are counted exactly only up to {MAX_SAMPLE_INDEX:e}",
+                ctx.time
+            ));
+        }
         let controller = Controller::new(self.params(), ctx.time, self.x, self.v, self.x_ref_in);
         self.update_outputs(&controller);
         self.controller = Some(controller);
@@ -167,6 +180,13 @@ impl StaticModel for ControllerFmu {
     }
 
     fn do_step(&mut self, t: f64, h: f64, _ctx: &mut Context) -> Result<StepEnd, String> {
+        let sample_time = self.params.sample_time;
+        if h / sample_time > MAX_SAMPLES_PER_STEP as f64 || (t + h).abs() / sample_time > MAX_SAMPLE_INDEX {
+            return Err(format!(
+                "a step of {h:e} s from t = {t} s at a sample time of {sample_time:e} s would take more than \
+                 {MAX_SAMPLES_PER_STEP} samples, or count past {MAX_SAMPLE_INDEX:e} sample instants"
+            ));
+        }
         let mut controller = self.controller.take().ok_or("the controller was not initialized")?;
         controller.step(t, h, self.x, self.v, self.x_ref_in);
         self.update_outputs(&controller);

@@ -5,7 +5,10 @@
 use fmi2_export::{Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
-use crate::{Cylinder, CylinderParams, Port};
+use crate::{Cylinder, CylinderParams, Port, MAX_SUBSTEP, STOP_YIELD};
+
+/// Most internal steps one doStep may take (a doStep of about 52 s).
+pub const MAX_SUBSTEPS_PER_STEP: usize = 1 << 20;
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct CylinderFmu {
@@ -173,12 +176,30 @@ impl StaticModel for CylinderFmu {
     }
 
     fn do_step(&mut self, _t: f64, h: f64, _ctx: &mut Context) -> Result<StepEnd, String> {
+        if h / MAX_SUBSTEP > MAX_SUBSTEPS_PER_STEP as f64 {
+            return Err(format!(
+                "a step of {h:e} s would take more than {MAX_SUBSTEPS_PER_STEP} internal steps of {MAX_SUBSTEP:e} s; take shorter steps"
+            ));
+        }
         let (a, b) = self.ports();
         let mut cyl = self.cylinder.take().ok_or("the cylinder was not initialized")?;
         cyl.step(h, a, b, self.f_load);
         self.update_outputs(&cyl);
         self.cylinder = Some(cyl);
         Ok(StepEnd::Continue)
+    }
+
+    fn check_state(&self) -> Result<(), String> {
+        if let Some(c) = &self.cylinder {
+            let travel = -STOP_YIELD..=c.params.stroke + STOP_YIELD;
+            if !(c.p_a > 0.0 && c.p_b > 0.0 && travel.contains(&c.x) && c.v.is_finite()) {
+                return Err(format!(
+                    "the cylinder's state is not physical: p_a = {} Pa, p_b = {} Pa, x = {} m, v = {} m/s",
+                    c.p_a, c.p_b, c.x, c.v
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -454,6 +454,9 @@ impl<M: Model> Instance<M> {
         if !t.is_finite() || (t - now).abs() > TIME_TOLERANCE * now.abs().max(h) {
             return Err(format!("currentCommunicationPoint {t} does not match the FMU's time {now}"));
         }
+        if t + h <= t || !(t + h).is_finite() {
+            return Err(format!("communicationStepSize {h:e} does not move the time {t} on (too small or too large)"));
+        }
         if let Some(stop) = self.stop_time {
             if t + h > stop + TIME_TOLERANCE * stop.abs().max(h) {
                 return Err(format!("the step to {} goes past the stopTime {stop} set in fmi2SetupExperiment", t + h));

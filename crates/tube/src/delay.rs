@@ -48,6 +48,12 @@ impl DelayLine {
         self.delivered
     }
 
+    /// What a doStep of h would take (see `Tube::check_step`).
+    pub fn work(&self, h: f64) -> crate::Work {
+        let history = if self.ends.is_some() { 0 } else { crate::history_samples(self.tau + h, h) };
+        crate::Work { history, cells: 0, substeps: 1 }
+    }
+
     pub fn step(&mut self, t: f64, h: f64, a: End, b: End) -> Option<String> {
         let mut warning = None;
         if self.ends.is_none() {

@@ -287,6 +287,17 @@ impl Grid {
     }
 }
 
+/// The grid a first step of some h asks for.
+struct GridPlan {
+    delta: f64,
+    n_sub: usize,
+    /// Each element's delay in grid steps.
+    delay: Vec<usize>,
+    lag: f64,
+    comp: f64,
+    warning: Option<String>,
+}
+
 impl Distributed {
     pub fn new(params: &TubeParams, p0: f64) -> Self {
         // Resistors: one between each two segments, or one in the middle.
@@ -316,8 +327,9 @@ impl Distributed {
     }
 
     /// Splits the delay budget over the history lag, the end elements and
-    /// the interior, and sizes the grid, for communication step h.
-    fn build_grid(&mut self, t: f64, h: f64) -> Option<String> {
+    /// the interior, and sizes the grid, for communication step h: pure
+    /// arithmetic, so that the work can be checked before anything is built.
+    fn plan(&self, h: f64) -> GridPlan {
         let n = self.n;
         let segments = self.params.n_segments.max(1);
         // End elements: whole segments, or half the line for N = 1.
@@ -349,18 +361,46 @@ impl Distributed {
         let delta = h / n_sub as f64;
         // Whole steps, rounded down; the remainder goes to the (continuous)
         // history lag, so the total delay is exact and the lag stays ≥ h.
+        // (Saturating casts: an absurd step gives absurd counts, which
+        // `Tube::check_step` refuses before they are used.)
         let d_end_steps = ((d_end / delta).floor() as usize).max(1);
         let interior_steps = if n > 1 { ((interior / delta).floor() as usize).max(n - 1) } else { 0 };
-        let lag = (total - delta * (d_end_steps + interior_steps) as f64).max(0.0);
-
+        let lag = (total - delta * d_end_steps.saturating_add(interior_steps) as f64).max(0.0);
         // Spread the interior steps over the elements as evenly as whole steps allow.
-        let interior: Vec<usize> =
-            (0..n.saturating_sub(1)).map(|e| (interior_steps * (e + 1)) / (n - 1) - (interior_steps * e) / (n - 1)).collect();
+        let interior: Vec<usize> = (0..n.saturating_sub(1))
+            .map(|e| {
+                let share = |k: usize| ((interior_steps as u128 * k as u128) / (n - 1) as u128) as usize;
+                share(e + 1) - share(e)
+            })
+            .collect();
         let delay: Vec<usize> = std::iter::once(d_end_steps)
             .chain(interior.iter().copied())
             .chain(interior.iter().copied())
             .chain([d_end_steps])
             .collect();
+        GridPlan { delta, n_sub, delay, lag, comp, warning }
+    }
+
+    /// What a doStep of h would take: end-history samples and grid cells to
+    /// allocate (on the first step), and grid steps to take.
+    pub fn work(&self, h: f64) -> crate::Work {
+        match &self.grid {
+            Some(grid) => crate::Work { history: 0, cells: 0, substeps: (h / grid.delta).round() as usize },
+            None => {
+                let plan = self.plan(h);
+                let rows = plan.delay.iter().copied().max().unwrap_or(1).checked_next_power_of_two();
+                crate::Work {
+                    history: crate::history_samples(plan.lag + plan.comp, h),
+                    cells: rows.and_then(|r| r.checked_mul(2 * self.n)).unwrap_or(usize::MAX),
+                    substeps: plan.n_sub,
+                }
+            }
+        }
+    }
+
+    fn build_grid(&mut self, t: f64, h: f64) -> Option<String> {
+        let n = self.n;
+        let GridPlan { delta, delay, lag, comp, warning, .. } = self.plan(h);
         let rows = delay.iter().copied().max().unwrap_or(1).next_power_of_two();
         self.ends = EndHistories::new(t, h, self.p0, lag, lag + comp);
         self.grid = Some(Grid {

@@ -147,6 +147,7 @@ impl StaticModel for TubeFmu {
             }
         }
         if let Some(tube) = &mut self.tube {
+            tube.check_step(h)?;
             let a = End { p: self.p_a, mdot: self.mdot_a };
             let b = End { p: self.p_b, mdot: self.mdot_b };
             if let Some(warning) = tube.step(t, h, a, b) {
@@ -157,7 +158,28 @@ impl StaticModel for TubeFmu {
             }
         }
         self.update_outputs();
+        if self.m_air <= 0.0 {
+            return Err(format!(
+                "the air in the tube went to {:e} kg: the flows at its ends (mdot_a = {}, mdot_b = {} kg/s) \
+                 took out more than it holds",
+                self.m_air, self.mdot_a, self.mdot_b
+            ));
+        }
         Ok(StepEnd::Continue)
+    }
+
+    fn check_state(&self) -> Result<(), String> {
+        if let Some(tube) = &self.tube {
+            let waves = tube.waves();
+            if !(waves.iter().all(|w| w.is_finite()) && tube.mass() > 0.0 && tube.initial_pressure() > 0.0) {
+                return Err(format!(
+                    "the tube's state is not physical: waves {waves:?} Pa, air mass {:e} kg, initial pressure {} Pa",
+                    tube.mass(),
+                    tube.initial_pressure()
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

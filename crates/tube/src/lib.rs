@@ -33,6 +33,31 @@ pub use lumped::{Lumped, LumpedDesign};
 /// Pressure floor used where a local density is needed [Pa].
 pub const P_FLOOR: f64 = 1_000.0;
 
+/// Most samples each end history may hold: about 1e6, 16 MB an end.
+pub const MAX_HISTORY: usize = 1 << 20;
+/// Most grid cells (stored waves) a line may hold: about 8e6, 64 MB.
+pub const MAX_CELLS: usize = 1 << 23;
+/// Most grid steps one doStep may take.
+pub const MAX_SUBSTEPS_PER_STEP: usize = 1 << 16;
+
+/// What a doStep asks of a line: memory on its first step, time on every one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Work {
+    pub history: usize,
+    pub cells: usize,
+    pub substeps: usize,
+}
+
+/// End-history samples for a lag at step h (as `EndHistories::new` sizes them).
+fn history_samples(lag: f64, h: f64) -> usize {
+    let samples = (lag / h).ceil();
+    if samples.is_finite() && samples < MAX_HISTORY as f64 {
+        samples as usize + 4
+    } else {
+        usize::MAX
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum TubeModel {
     /// N lossless TLM segments joined by lumped laminar resistances.
@@ -202,6 +227,38 @@ impl Tube {
 
     pub fn initial_pressure(&self) -> f64 {
         self.p0
+    }
+
+    /// Refuses a step whose memory or time would be out of bounds:
+    /// [`MAX_HISTORY`], [`MAX_CELLS`], [`MAX_SUBSTEPS_PER_STEP`]. The
+    /// message says which limit and what would fit.
+    pub fn check_step(&self, h: f64) -> Result<(), String> {
+        let work = match &self.line {
+            Line::Distributed(line) => line.work(h),
+            Line::Delay(line) => line.work(h),
+            Line::Lumped(line) => line.work(h),
+        };
+        let tau = self.params.delay();
+        if work.history > MAX_HISTORY {
+            return Err(format!(
+                "a step of {h:e} s on a delay of {tau:e} s needs more than {MAX_HISTORY} samples of end history; \
+                 make the step longer than {:e} s or the tube shorter",
+                tau / MAX_HISTORY as f64
+            ));
+        }
+        if work.cells > MAX_CELLS {
+            return Err(format!(
+                "the line's grid for a step of {h:e} s would hold more than {MAX_CELLS} waves \
+                 (length {} m, {} segments); make the step longer or the tube shorter",
+                self.params.length, self.params.n_segments
+            ));
+        }
+        if work.substeps > MAX_SUBSTEPS_PER_STEP {
+            return Err(format!(
+                "a step of {h:e} s would take more than {MAX_SUBSTEPS_PER_STEP} grid steps of the line; take shorter steps"
+            ));
+        }
+        Ok(())
     }
 
     /// Advances from t to t + h with the ends' reports of time t. Returns a

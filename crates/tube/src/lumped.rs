@@ -176,6 +176,20 @@ impl Lumped {
         links + central + self.coupling_mass
     }
 
+    /// What a doStep of h would take (see `Tube::check_step`).
+    pub fn work(&self, h: f64) -> crate::Work {
+        match &self.core {
+            Some(core) => crate::Work { history: 0, cells: 0, substeps: (h / core.delta).round() as usize },
+            None => {
+                let (comp, _) = compensation(self.tau, h, self.lag_compensation, 2.0 * h);
+                let tau_link = if 2.0 * (h + comp) > 0.8 * self.tau { 0.4 * self.tau } else { h + comp };
+                let n_sub = ((h / (tau_link / 4.0)).ceil() as usize).clamp(8, 64);
+                let ring = ((tau_link / (h / n_sub as f64)).floor() as usize).max(1);
+                crate::Work { history: crate::history_samples(2.0 * tau_link, h), cells: ring.saturating_mul(2), substeps: n_sub }
+            }
+        }
+    }
+
     fn build(&mut self, t: f64, h: f64) -> Option<String> {
         let (comp, mut warning) = compensation(self.tau, h, self.lag_compensation, 2.0 * h);
         // Each link is at least one step long once the lag is taken off.

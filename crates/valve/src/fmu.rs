@@ -181,6 +181,17 @@ impl StaticModel for ValveFmu {
         self.valve = Some(valve);
         Ok(StepEnd::Continue)
     }
+
+    fn check_state(&self) -> Result<(), String> {
+        let x_max = self.valve.as_ref().map_or(f64::INFINITY, |v| v.params.x_max());
+        if !((0.0..=x_max).contains(&self.spool.x) && self.spool.v.is_finite() && self.p > 0.0) {
+            return Err(format!(
+                "the valve's state is not physical: spool at {} m (stroke {x_max} m) moving at {} m/s, port pressure {} Pa",
+                self.spool.x, self.spool.v, self.p
+            ));
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
