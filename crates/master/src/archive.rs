@@ -1,46 +1,144 @@
-//! Unpacking an archive (an FMU or an SSP) safely into a private temporary
-//! folder.
+//! Unpacking archives (FMUs, SSPs) safely, into a content-addressed cache
+//! that runs share.
+//!
+//! - Entries that are absolute, contain `..` or are symbolic links are
+//!   refused, and so is an archive of more than [`ENTRY_LIMIT`] entries.
+//! - Sizes are counted as the bytes stream out of the decompressor, and
+//!   against one [`Budget`] for a whole system, nested archives included:
+//!   [`UNPACKED_LIMIT`] bytes (`MASTER_UNPACKED_LIMIT` overrides).
+//! - An archive unpacks once into `$XDG_CACHE_HOME/fmimaster/unpacked/<hash>`
+//!   (else `~/.cache/...`), named by the BLAKE3 hash of its bytes: written
+//!   under a temporary name and renamed into place, so that a reader sees a
+//!   whole entry or none, and the cache folder is private (0700). A run
+//!   killed while unpacking leaves a temporary folder that the next unpack
+//!   removes.
 
+use std::cell::Cell;
 use std::io::Read;
-use std::path::Path;
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
 
 use crate::Error;
 
-/// Largest total size an archive may unpack to, unless the environment
-/// variable MASTER_UNPACKED_LIMIT (bytes) says otherwise.
+/// Largest total size a system's archives may unpack to, unless the
+/// environment variable MASTER_UNPACKED_LIMIT (bytes) says otherwise.
 pub const UNPACKED_LIMIT: u64 = 1 << 30;
-
-fn unpacked_limit() -> u64 {
-    std::env::var("MASTER_UNPACKED_LIMIT").ok().and_then(|v| v.parse().ok()).unwrap_or(UNPACKED_LIMIT)
-}
 /// Most entries an archive may hold.
 pub const ENTRY_LIMIT: usize = 100_000;
+/// The file in a cache entry that records its unpacked size.
+const SIZE_FILE: &str = ".fmimaster-size";
 
-/// A private temporary folder with an archive's contents, removed on drop.
+/// What is left of a system's unpacking allowance.
+pub struct Budget {
+    left: Cell<u64>,
+    limit: u64,
+}
+
+impl Budget {
+    pub fn new() -> Budget {
+        let limit = std::env::var("MASTER_UNPACKED_LIMIT").ok().and_then(|v| v.parse().ok()).unwrap_or(UNPACKED_LIMIT);
+        Budget { left: Cell::new(limit), limit }
+    }
+
+    fn take(&self, bytes: u64, what: &str) -> Result<(), Error> {
+        match self.left.get().checked_sub(bytes) {
+            Some(left) => {
+                self.left.set(left);
+                Ok(())
+            }
+            None => Err(Error::new(format!(
+                "{what} unpacks to more than the limit of {} bytes for the whole system (MASTER_UNPACKED_LIMIT)",
+                self.limit
+            ))),
+        }
+    }
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// An archive's unpacked contents: a folder in the cache, never changed.
 pub struct Unpacked {
-    pub dir: tempfile::TempDir,
+    path: PathBuf,
 }
 
 impl Unpacked {
     pub fn path(&self) -> &Path {
-        self.dir.path()
+        &self.path
     }
 }
 
-/// Unzips `archive`, refusing entries that are absolute, contain `..`,
-/// are symbolic links, or that would exceed the size or count limits.
-pub fn unpack(archive: &Path) -> Result<Unpacked, Error> {
+/// The cache's root, created private.
+fn cache_root() -> Result<PathBuf, Error> {
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+        .ok_or_else(|| Error::new("cannot find a cache folder: set XDG_CACHE_HOME or HOME"))?;
+    let ours = base.join("fmimaster");
+    let root = ours.join("unpacked");
+    std::fs::create_dir_all(&root).map_err(|e| Error::new(format!("cannot create the cache {}: {e}", root.display())))?;
+    std::fs::set_permissions(&ours, std::fs::Permissions::from_mode(0o700))
+        .map_err(|e| Error::new(format!("cannot make {} private: {e}", ours.display())))?;
+    Ok(root)
+}
+
+/// Removes temporary folders of unpacks whose process is gone.
+fn sweep(root: &Path) {
+    let Ok(entries) = std::fs::read_dir(root) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix(".tmp-").and_then(|rest| rest.split('-').next()) else { continue };
+        if !Path::new("/proc").join(pid).exists() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+/// Unpacks `archive` (or finds it in the cache), charging `budget`.
+pub fn unpack(archive: &Path, budget: &Budget) -> Result<Unpacked, Error> {
     let what = archive.display().to_string();
-    let file = std::fs::File::open(archive).map_err(|e| Error::new(format!("cannot open {what}: {e}")))?;
-    let mut zip = zip::ZipArchive::new(file).map_err(|e| Error::new(format!("{what} is not a zip archive: {e}")))?;
+    let bytes = std::fs::read(archive).map_err(|e| Error::new(format!("cannot open {what}: {e}")))?;
+    let root = cache_root()?;
+    let target = root.join(blake3::hash(&bytes).to_hex().as_str());
+    if let Ok(size) = std::fs::read_to_string(target.join(SIZE_FILE)) {
+        if let Ok(size) = size.trim().parse::<u64>() {
+            budget.take(size, &what)?;
+            return Ok(Unpacked { path: target });
+        }
+    }
+    sweep(&root);
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    let temporary = root.join(format!(".tmp-{}-{nanos}", std::process::id()));
+    let unpacked = extract(&bytes, &temporary, &what, budget).and_then(|size| {
+        std::fs::write(temporary.join(SIZE_FILE), size.to_string())
+            .map_err(|e| Error::new(format!("cannot write the cache: {e}")))
+    });
+    if let Err(e) = unpacked {
+        let _ = std::fs::remove_dir_all(&temporary);
+        return Err(e);
+    }
+    if std::fs::rename(&temporary, &target).is_err() {
+        // Another run put the same archive in place first: use that one.
+        let _ = std::fs::remove_dir_all(&temporary);
+        if !target.join(SIZE_FILE).exists() {
+            return Err(Error::new(format!("cannot move {what} into the cache at {}", target.display())));
+        }
+    }
+    Ok(Unpacked { path: target })
+}
+
+/// Writes the archive's entries under `dir`; returns the bytes written.
+fn extract(bytes: &[u8], dir: &Path, what: &str, budget: &Budget) -> Result<u64, Error> {
+    let mut zip =
+        zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| Error::new(format!("{what} is not a zip archive: {e}")))?;
     if zip.len() > ENTRY_LIMIT {
         return Err(Error::new(format!("{what} has {} entries, more than the limit of {ENTRY_LIMIT}", zip.len())));
     }
-    let dir = tempfile::Builder::new()
-        .prefix("master-")
-        .tempdir()
-        .map_err(|e| Error::new(format!("cannot create a temporary folder: {e}")))?;
-    let limit = unpacked_limit();
+    std::fs::create_dir_all(dir).map_err(|e| Error::new(format!("cannot create {}: {e}", dir.display())))?;
     let mut total: u64 = 0;
     for k in 0..zip.len() {
         let mut entry = zip.by_index(k).map_err(|e| Error::new(format!("{what}: entry {k} is unreadable: {e}")))?;
@@ -50,16 +148,11 @@ pub fn unpack(archive: &Path) -> Result<Unpacked, Error> {
         }
         let absolute = name.starts_with('/') || name.starts_with('\\') || name.get(1..2) == Some(":");
         let parent = name.split(['/', '\\']).any(|part| part == "..");
-        if absolute || parent {
+        let relative = entry.enclosed_name();
+        let Some(relative) = relative.filter(|_| !absolute && !parent) else {
             return Err(Error::new(format!("{what}: refusing entry \"{name}\", which escapes the archive (absolute or ..)")));
-        }
-        let relative = entry.enclosed_name().ok_or_else(|| {
-            Error::new(format!("{what}: refusing entry \"{name}\", which escapes the archive (absolute or ..)"))
-        })?;
-        let target = dir.path().join(&relative);
-        if !target.starts_with(dir.path()) {
-            return Err(Error::new(format!("{what}: refusing entry \"{name}\", which escapes the archive")));
-        }
+        };
+        let target = dir.join(&relative);
         if entry.is_dir() {
             std::fs::create_dir_all(&target).map_err(|e| Error::new(format!("cannot unpack {name}: {e}")))?;
             continue;
@@ -67,18 +160,13 @@ pub fn unpack(archive: &Path) -> Result<Unpacked, Error> {
         if let Some(parent) = target.parent() {
             std::fs::create_dir_all(parent).map_err(|e| Error::new(format!("cannot unpack {name}: {e}")))?;
         }
-        // Count what is really written, whatever the entry claims.
-        let mut data = Vec::new();
-        let room = limit - total;
-        (&mut entry)
-            .take(room + 1)
-            .read_to_end(&mut data)
+        // Streamed to the file, counted as it comes, whatever the entry claims.
+        let mut file = std::fs::File::create(&target).map_err(|e| Error::new(format!("cannot unpack {name}: {e}")))?;
+        let room = budget.left.get();
+        let written = std::io::copy(&mut (&mut entry).take(room.saturating_add(1)), &mut file)
             .map_err(|e| Error::new(format!("{what}: cannot read \"{name}\": {e}")))?;
-        total += data.len() as u64;
-        if total > limit {
-            return Err(Error::new(format!("{what} unpacks to more than the limit of {limit} bytes")));
-        }
-        std::fs::write(&target, data).map_err(|e| Error::new(format!("cannot unpack {name}: {e}")))?;
+        budget.take(written, what)?;
+        total += written;
     }
-    Ok(Unpacked { dir })
+    Ok(total)
 }

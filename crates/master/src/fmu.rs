@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::archive::{unpack, Unpacked};
+use crate::archive::{unpack, Budget, Unpacked};
 use crate::value::Kind;
 use crate::Error;
 
@@ -150,9 +150,51 @@ pub struct Library {
     _library: libloading::Library,
 }
 
+/// Checks that a file is a 64-bit x86-64 ELF shared object whose headers
+/// and loaded segments all lie within the file, before dlopen maps it: a
+/// truncated library would otherwise fault (SIGBUS) inside the loader.
+pub fn check_elf(path: &Path) -> Result<(), Error> {
+    let what = path.display();
+    let bytes = std::fs::read(path).map_err(|e| Error::new(format!("cannot read {what}: {e}")))?;
+    let size = bytes.len() as u64;
+    let field = |at: usize, width: usize| -> Option<u64> {
+        let b = bytes.get(at..at + width)?;
+        Some(b.iter().rev().fold(0u64, |v, &x| (v << 8) | x as u64))
+    };
+    let bad = |why: &str| Error::new(format!("{what} is not a loadable linux64 library: {why}"));
+    if bytes.get(..4) != Some(b"\x7fELF") {
+        return Err(bad("no ELF header"));
+    }
+    if bytes.get(4) != Some(&2) || bytes.get(5) != Some(&1) {
+        return Err(bad("not 64-bit little-endian"));
+    }
+    if field(16, 2) != Some(3) || field(18, 2) != Some(62) {
+        return Err(bad("not an x86-64 shared object"));
+    }
+    let header = |offset: usize, count: usize, size_at: usize| -> Option<(u64, u64, u64)> {
+        Some((field(offset, 8)?, field(count, 2)?, field(size_at, 2)?))
+    };
+    let (phoff, phnum, phentsize) = header(32, 56, 54).ok_or_else(|| bad("truncated header"))?;
+    let (shoff, shnum, shentsize) = header(40, 60, 58).ok_or_else(|| bad("truncated header"))?;
+    for (offset, count, entry, kind) in [(phoff, phnum, phentsize, "program"), (shoff, shnum, shentsize, "section")] {
+        if offset.checked_add(count * entry).is_none_or(|end| end > size) {
+            return Err(bad(&format!("its {kind} headers lie past the end of the file ({size} bytes): truncated?")));
+        }
+    }
+    for k in 0..phnum {
+        let at = (phoff + k * phentsize) as usize;
+        let (offset, file_size) = (field(at + 8, 8).unwrap_or(u64::MAX), field(at + 32, 8).unwrap_or(u64::MAX));
+        if offset.checked_add(file_size).is_none_or(|end| end > size) {
+            return Err(bad(&format!("segment {k} lies past the end of the file ({size} bytes): truncated?")));
+        }
+    }
+    Ok(())
+}
+
 impl Library {
     /// Loads the library and resolves every fmi2 function, naming any missing.
     pub fn load(path: &Path) -> Result<Library, Error> {
+        check_elf(path)?;
         // SAFETY: loading runs the library's initializers; that is what
         // importing an FMU means, and it is why the loader refuses archives
         // that escape their folder before this point.
@@ -172,14 +214,16 @@ pub struct Fmu {
     pub path: PathBuf,
     pub description: ModelDescription,
     pub library: Library,
-    /// Kept for the library and the resources; removed on drop.
+    /// Where its files are, for the library and the resources.
     pub unpacked: Unpacked,
 }
 
 impl Fmu {
-    pub fn open(path: &Path) -> Result<Fmu, Error> {
+    /// Unpacks (charging `budget`), reads and checks the description, and
+    /// loads the binary, which must be named by a plain modelIdentifier.
+    pub fn open(path: &Path, budget: &Budget) -> Result<Fmu, Error> {
         let what = path.display();
-        let unpacked = unpack(path)?;
+        let unpacked = unpack(path, budget)?;
         let md_path = unpacked.path().join("modelDescription.xml");
         let xml = std::fs::read_to_string(&md_path).map_err(|_| Error::new(format!("{what} has no modelDescription.xml")))?;
         let description =
@@ -190,7 +234,14 @@ impl Fmu {
         let Some(cs) = &description.co_simulation else {
             return Err(Error::new(format!("{what} is not a Co-Simulation FMU (no <CoSimulation> element)")));
         };
-        let binary = unpacked.path().join("binaries").join("linux64").join(format!("{}.so", cs.model_identifier));
+        let id = &cs.model_identifier;
+        let plain = !id.is_empty() && id != "." && id != ".." && !id.contains(['/', '\\', '\0']);
+        if !plain {
+            return Err(Error::new(format!(
+                "{what}: modelIdentifier \"{id}\" is not a plain file name; the binary must be binaries/linux64/<modelIdentifier>.so inside the FMU"
+            )));
+        }
+        let binary = unpacked.path().join("binaries").join("linux64").join(format!("{id}.so"));
         if !binary.exists() {
             return Err(Error::new(format!(
                 "{what} has no binary for linux64: binaries/linux64/{}.so is missing",

@@ -66,6 +66,14 @@ enum Command {
         /// Ask the FMUs for debug logging.
         #[arg(long)]
         debug_logging: bool,
+        /// Go on when an FMU returns NaN or an infinity (by default the run
+        /// stops with an error naming the instance, variable and time).
+        #[arg(long)]
+        allow_nonfinite: bool,
+        /// End the run when one doStep takes longer than this [s], keeping
+        /// every row so far (exit status 1).
+        #[arg(long, value_name = "SECONDS")]
+        step_timeout: Option<f64>,
     },
     /// List the components, their variables and the unconnected inputs.
     Inspect { system: PathBuf },
@@ -132,6 +140,12 @@ fn run(cli: RunArgs) -> Result<ExitCode, Error> {
         threads: cli.threads as usize,
         parameters,
         input: cli.input.clone(),
+        allow_nonfinite: cli.allow_nonfinite,
+        step_timeout: match cli.step_timeout {
+            None => None,
+            Some(s) if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
+            Some(s) => return Err(Error::new(format!("--step-timeout {s}: expected a positive number of seconds"))),
+        },
     };
     let run = Run::new(&system, &settings)?;
     let every = match cli.output_interval {
@@ -189,6 +203,8 @@ struct RunArgs {
     gauss_seidel: bool,
     threads: u32,
     debug_logging: bool,
+    allow_nonfinite: bool,
+    step_timeout: Option<f64>,
 }
 
 fn inspect(path: &std::path::Path) -> Result<(), Error> {
@@ -219,6 +235,8 @@ fn main() -> ExitCode {
             gauss_seidel,
             threads,
             debug_logging,
+            allow_nonfinite,
+            step_timeout,
         } => run(RunArgs {
             system,
             stop_time,
@@ -232,6 +250,8 @@ fn main() -> ExitCode {
             gauss_seidel,
             threads,
             debug_logging,
+            allow_nonfinite,
+            step_timeout,
         }),
         Command::Inspect { system } => inspect(&system).map(|()| ExitCode::SUCCESS),
     };

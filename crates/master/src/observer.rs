@@ -66,6 +66,12 @@ pub trait Observer {
     fn finish(&mut self, _ended: &Ended) -> Result<(), Error> {
         Ok(())
     }
+
+    /// What a watchdog on another thread calls to save this observer's
+    /// work when the run is stuck and the process must end.
+    fn rescue(&self) -> Option<Box<dyn Fn() + Send>> {
+        None
+    }
 }
 
 /// A number a study computes from a run, as an observer sees it. The rig

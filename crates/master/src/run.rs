@@ -3,7 +3,9 @@
 //! observers watching.
 
 use std::path::PathBuf;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use crate::input::InputTable;
 use crate::observer::{Column, Ended, Flow, Observer};
@@ -24,6 +26,10 @@ pub struct Settings {
     pub parameters: Vec<(String, String)>,
     /// A CSV feeding unconnected inputs.
     pub input: Option<PathBuf>,
+    /// Let NaN and infinite outputs go on into inputs and results.
+    pub allow_nonfinite: bool,
+    /// End the process, keeping the rows so far, when one doStep takes longer.
+    pub step_timeout: Option<Duration>,
 }
 
 /// Unconnected inputs fed from a table, interpolated in time.
@@ -47,6 +53,8 @@ pub struct Run {
     pub threads: usize,
     pub parameters: Vec<Binding>,
     pub inputs: Option<BoundInputs>,
+    pub allow_nonfinite: bool,
+    pub step_timeout: Option<Duration>,
 }
 
 /// What a finished run reports.
@@ -96,6 +104,14 @@ impl Run {
                 "need a finite positive step and a finite stop time after {start}; got step {h}, stop {stop}"
             )));
         }
+        if h > stop - start {
+            return Err(Error::new(format!("the step {h} is longer than the run from {start} to {stop}: it would take no step")));
+        }
+        if let Some(limit) = settings.step_timeout {
+            if limit.is_zero() {
+                return Err(Error::new("--step-timeout must be positive"));
+            }
+        }
         let whole = ((stop - start) / h + 1e-9).floor();
         let stop = if start + whole * h < stop - 1e-9 * h && !system.variable_steps() {
             let end = start + whole * h;
@@ -111,7 +127,17 @@ impl Run {
         if scheme == Scheme::GaussSeidel && threads > 1 {
             return Err(Error::new("--threads needs the Jacobi scheme: Gauss-Seidel steps one instance after another"));
         }
-        Ok(Run { start, stop, step: h, scheme, threads, parameters, inputs })
+        Ok(Run {
+            start,
+            stop,
+            step: h,
+            scheme,
+            threads,
+            parameters,
+            inputs,
+            allow_nonfinite: settings.allow_nonfinite,
+            step_timeout: settings.step_timeout,
+        })
     }
 
     /// Communication steps from start to stop; the last may be shorter.
@@ -129,7 +155,9 @@ impl Run {
         for o in observers.iter_mut() {
             o.start(&columns)?;
         }
+        system.allow_nonfinite.set(self.allow_nonfinite);
         let began = Instant::now();
+        let watchdog = self.step_timeout.map(|limit| Watchdog::start(system, observers, limit));
         let (steps, ended) = if self.scheme == Scheme::Jacobi && self.threads > 1 {
             let board = Team::board(system.instances());
             std::thread::scope(|scope| {
@@ -139,6 +167,7 @@ impl Run {
         } else {
             self.steps_with(system, observers, None)
         }?;
+        drop(watchdog);
         let wall = began.elapsed().as_secs_f64();
         if matches!(ended, Ended::Completed) {
             system.terminate();
@@ -203,5 +232,52 @@ impl Run {
             }
         }
         Ok((total, Ended::Completed))
+    }
+}
+
+/// Watches the doSteps of a run from a thread of its own. A doStep that
+/// runs past the limit cannot be interrupted, so the watchdog saves what
+/// the observers can save (the rows so far), says which instance hung at
+/// what time, and ends the process with status 1.
+struct Watchdog {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Watchdog {
+    fn start(system: &System, observers: &[&mut dyn Observer], limit: Duration) -> Watchdog {
+        let rescues: Vec<Box<dyn Fn() + Send>> = observers.iter().filter_map(|o| o.rescue()).collect();
+        let names: Vec<String> = system.components.iter().map(|c| c.name.clone()).collect();
+        let clock = system.clock.clone();
+        let stop = Arc::new(AtomicBool::new(false));
+        let quit = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let poll = (limit / 10).clamp(Duration::from_millis(1), Duration::from_millis(50));
+            while !quit.load(Ordering::Relaxed) {
+                std::thread::sleep(poll);
+                if let Some((instance, t, running)) = clock.overdue(limit) {
+                    for rescue in &rescues {
+                        rescue();
+                    }
+                    eprintln!(
+                        "master: {}: fmi2DoStep from t = {t} has not returned after {running:.1} s (--step-timeout {} s); \
+                         the rows so far are written",
+                        names.get(instance).map_or("an instance", String::as_str),
+                        limit.as_secs_f64()
+                    );
+                    std::process::exit(1);
+                }
+            }
+        });
+        Watchdog { stop, thread: Some(thread) }
+    }
+}
+
+impl Drop for Watchdog {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
     }
 }

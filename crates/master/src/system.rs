@@ -15,7 +15,7 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 
-use crate::archive::{unpack, Unpacked};
+use crate::archive::{unpack, Budget, Unpacked};
 use crate::fmu::{Fmu, ScalarVariable};
 use crate::instance::{CallError, Instance, Step};
 use crate::parallel::Team;
@@ -94,8 +94,48 @@ pub struct System {
     /// The system's own parameter bindings, applied before initialization.
     pub bindings: Vec<Binding>,
     pub defaults: Defaults,
+    /// Whether a NaN or infinite output may go on into inputs and results.
+    pub allow_nonfinite: std::cell::Cell<bool>,
+    /// Which doStep is running since when, for a watchdog.
+    pub clock: Arc<StepClock>,
     /// The unpacked .ssp, kept while the FMUs are in use.
     _unpacked: Option<Unpacked>,
+}
+
+/// The doStep in progress, for a watchdog on another thread.
+#[derive(Default)]
+pub struct StepClock {
+    /// Microseconds since the clock's epoch when it began; 0 when none runs.
+    started: std::sync::atomic::AtomicU64,
+    instance: std::sync::atomic::AtomicUsize,
+    time: std::sync::atomic::AtomicU64,
+    epoch: std::sync::OnceLock<std::time::Instant>,
+}
+
+impl StepClock {
+    fn now(&self) -> u64 {
+        self.epoch.get_or_init(std::time::Instant::now).elapsed().as_micros() as u64 + 1
+    }
+
+    fn begin(&self, instance: usize, t: f64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.instance.store(instance, Relaxed);
+        self.time.store(t.to_bits(), Relaxed);
+        self.started.store(self.now(), Relaxed);
+    }
+
+    fn end(&self) {
+        self.started.store(0, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The instance, communication point and seconds of a doStep running longer than `limit`.
+    pub fn overdue(&self, limit: std::time::Duration) -> Option<(usize, f64, f64)> {
+        use std::sync::atomic::Ordering::Relaxed;
+        let started = self.started.load(Relaxed);
+        let running = self.now().saturating_sub(started) as f64 * 1e-6;
+        (started != 0 && running > limit.as_secs_f64())
+            .then(|| (self.instance.load(Relaxed), f64::from_bits(self.time.load(Relaxed)), running))
+    }
 }
 
 #[derive(Default)]
@@ -154,9 +194,10 @@ impl System {
     pub fn load(path: &Path, logging_on: bool, echo_from: i32) -> Result<System, Error> {
         let what = path.display().to_string();
         let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let budget = Budget::new();
         match extension.as_str() {
             "fmu" => {
-                let fmu = Arc::new(Fmu::open(path)?);
+                let fmu = Arc::new(Fmu::open(path, &budget)?);
                 let name = fmu.identifier().to_string();
                 let experiment = fmu.description.default_experiment.clone();
                 let spec = SystemSpec {
@@ -167,21 +208,21 @@ impl System {
                     step: experiment.as_ref().and_then(|d| d.step_size),
                     ..Default::default()
                 };
-                Self::build(spec, HashMap::from([(path.to_path_buf(), fmu)]), logging_on, echo_from)
+                Self::build(spec, HashMap::from([(path.to_path_buf(), fmu)]), &budget, logging_on, echo_from)
             }
             "ssp" => {
-                let unpacked = unpack(path)?;
+                let unpacked = unpack(path, &budget)?;
                 let xml = std::fs::read_to_string(unpacked.path().join("SystemStructure.ssd"))
                     .map_err(|_| Error::new(format!("{what} has no SystemStructure.ssd")))?;
                 let spec = SystemSpec::from_ssd(&xml, unpacked.path(), &what)?;
-                let mut system = Self::build(spec, HashMap::new(), logging_on, echo_from)?;
+                let mut system = Self::build(spec, HashMap::new(), &budget, logging_on, echo_from)?;
                 system._unpacked = Some(unpacked);
                 Ok(system)
             }
             "ssd" => {
                 let xml = std::fs::read_to_string(path).map_err(|e| Error::new(format!("cannot read {what}: {e}")))?;
                 let base = path.parent().unwrap_or(Path::new("."));
-                Self::build(SystemSpec::from_ssd(&xml, base, &what)?, HashMap::new(), logging_on, echo_from)
+                Self::build(SystemSpec::from_ssd(&xml, base, &what)?, HashMap::new(), &budget, logging_on, echo_from)
             }
             _ => Err(Error::new(format!("{what}: expected a .ssp, .ssd or .fmu file"))),
         }
@@ -192,6 +233,7 @@ impl System {
     fn build(
         spec: SystemSpec,
         mut fmus: HashMap<std::path::PathBuf, Arc<Fmu>>,
+        budget: &Budget,
         logging_on: bool,
         echo_from: i32,
     ) -> Result<System, Error> {
@@ -207,7 +249,7 @@ impl System {
                             c.source.display()
                         )));
                     }
-                    let f = Arc::new(Fmu::open(&c.source)?);
+                    let f = Arc::new(Fmu::open(&c.source, budget)?);
                     fmus.insert(c.source.clone(), f.clone());
                     f
                 }
@@ -235,6 +277,8 @@ impl System {
             order: vec![],
             bindings: vec![],
             defaults: Defaults { start: spec.start_time, stop: spec.stop_time, step: spec.step, scheme: spec.scheme },
+            allow_nonfinite: false.into(),
+            clock: Arc::default(),
             _unpacked: None,
         };
         for conn in &spec.connections {
@@ -276,10 +320,7 @@ impl System {
         }
         for (k, c) in spec.components.iter().enumerate() {
             for p in &c.parameters {
-                let binding = system
-                    .binding(&format!("{}.{}", c.name, p.name), &p.text)
-                    .map_err(|e| Error::new(format!("{}: {e}", p.origin)))?;
-                let declared = system.variable(k, &p.name)?.kind();
+                let declared = system.variable(k, &p.name).map_err(|e| Error::new(format!("{}: {e}", p.origin)))?.kind();
                 if declared != p.kind {
                     return Err(Error::new(format!(
                         "{}: parameter {}.{} is bound as {} but the FMU declares it {}",
@@ -290,6 +331,9 @@ impl System {
                         declared.as_str()
                     )));
                 }
+                let binding = system
+                    .binding(&format!("{}.{}", c.name, p.name), &p.text)
+                    .map_err(|e| Error::new(format!("{}: {e}", p.origin)))?;
                 system.bindings.push(binding);
             }
         }
@@ -402,9 +446,14 @@ impl System {
     /// The plan's connections, batched: reads all sources first, then sets.
     fn run_plan(&self, plan: &mut Plan) -> Result<(), CallError> {
         let Plan { reads, writes, values, read_buffer, write_buffer, others, other_values } = plan;
+        let check = !self.allow_nonfinite.get();
         for (component, vrs, slots) in reads.iter() {
             let out = &mut read_buffer[..vrs.len()];
             self.components[*component].instance.get_real(vrs, out)?;
+            if check && !out.iter().all(|v| v.is_finite()) {
+                let k = out.iter().position(|v| !v.is_finite()).expect("one is not finite");
+                return Err(self.nonfinite(*component, vrs[k], out[k]));
+            }
             for (slot, v) in slots.iter().zip(out.iter()) {
                 values[*slot] = *v;
             }
@@ -424,6 +473,20 @@ impl System {
             self.components[l.to].instance.set_number(l.to_vr, l.to_kind, *value)?;
         }
         Ok(())
+    }
+
+    /// The error for an output that came back NaN or infinite with fmi2OK.
+    #[cold]
+    fn nonfinite(&self, component: usize, vr: u32, value: f64) -> CallError {
+        let c = &self.components[component];
+        let name =
+            c.outputs.iter().find(|o| o.vr == vr).map_or_else(|| format!("value reference {vr}"), |o| format!("\"{}\"", o.name));
+        CallError {
+            instance: c.name.clone(),
+            function: "fmi2GetReal",
+            status: fmi2_sys::Status::Ok.raw(),
+            message: Some(format!("{value} for output {name}; --allow-nonfinite lets a run go on with such values")),
+        }
     }
 
     /// Every instance back to the state right after instantiation
@@ -505,22 +568,32 @@ impl System {
         match (scheme, team) {
             (Scheme::Jacobi, Some(team)) => {
                 self.run_plan(&mut self.plan.borrow_mut())?;
-                team.step(t, h, |c, result| {
+                // The team's steps overlap: the clock names the first.
+                self.clock.begin(0, t);
+                let stepped = team.step(t, h, |c, result| {
                     note(c, result?);
                     Ok(())
-                })?;
+                });
+                self.clock.end();
+                stepped?;
             }
             (Scheme::Jacobi, None) => {
                 // Every input from the outputs of the last point, then every step.
                 self.run_plan(&mut self.plan.borrow_mut())?;
                 for (c, component) in self.components.iter().enumerate() {
-                    note(c, component.instance.do_step(t, h)?);
+                    self.clock.begin(c, t);
+                    let step = component.instance.do_step(t, h);
+                    self.clock.end();
+                    note(c, step?);
                 }
             }
             (Scheme::GaussSeidel, _) => {
                 for &c in &self.order {
                     self.run_plan(&mut self.plans_into[c].borrow_mut())?;
-                    note(c, self.components[c].instance.do_step(t, h)?);
+                    self.clock.begin(c, t);
+                    let step = self.components[c].instance.do_step(t, h);
+                    self.clock.end();
+                    note(c, step?);
                 }
             }
         }
@@ -534,10 +607,12 @@ impl System {
         }
     }
 
-    /// Every output's value now, in [`System::outputs`] order.
+    /// Every output's value now, in [`System::outputs`] order; a NaN or
+    /// infinity is an error unless allowed.
     pub fn sample(&self, row: &mut Vec<f64>) -> Result<(), CallError> {
         row.clear();
-        for c in &self.components {
+        for (k, c) in self.components.iter().enumerate() {
+            let start = row.len();
             match &c.real_outputs {
                 Some(vrs) => {
                     let start = row.len();
@@ -548,6 +623,11 @@ impl System {
                     for o in &c.outputs {
                         row.push(c.instance.get_number(o.vr, o.kind)?);
                     }
+                }
+            }
+            if !self.allow_nonfinite.get() {
+                if let Some(i) = row[start..].iter().position(|v| !v.is_finite()) {
+                    return Err(self.nonfinite(k, c.outputs[i].vr, row[start + i]));
                 }
             }
         }

@@ -1,6 +1,8 @@
-//! A test FMU for the master: y integrates u; at t ≥ fail_at a step
-//! returns fmi2Error, at t ≥ stop_at the FMU ends the simulation
-//! (fmi2Discard with fmi2Terminated).
+//! A test FMU for the master: y integrates u; a step ending after fail_at
+//! returns fmi2Error, one reaching stop_at ends the simulation (fmi2Discard
+//! with fmi2Terminated). Hostile on request: a step ending after nan_at
+//! gives y = NaN with fmi2OK, after crash_at kills the process with
+//! SIGSEGV, after hang_at never returns.
 
 use fmi2_export::{Context, DefaultExperiment, ModelInfo, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
@@ -11,15 +13,23 @@ pub struct Counter {
     y: f64,
     fail_at: f64,
     stop_at: f64,
+    nan_at: f64,
+    crash_at: f64,
+    hang_at: f64,
 }
 
 type Var = Variable<Counter>;
 
-static VARIABLES: [Variable<Counter>; 4] = [
+static VARIABLES: [Variable<Counter>; 7] = [
     Var::input("u", |m| &mut m.u, 1.0).describe("Rate"),
     Var::output("y", |m| &mut m.y).describe("Integral of u").depends_on(&[]),
     Var::parameter("fail_at", |m| &mut m.fail_at, 1e9).unit("s").describe("A step ending after this fails"),
     Var::parameter("stop_at", |m| &mut m.stop_at, 1e9).unit("s").describe("A step ending after this ends the run"),
+    Var::parameter("nan_at", |m| &mut m.nan_at, 1e9).unit("s").describe("A step ending after this gives y = NaN with fmi2OK"),
+    Var::parameter("crash_at", |m| &mut m.crash_at, 1e9)
+        .unit("s")
+        .describe("A step ending after this kills the process (SIGSEGV)"),
+    Var::parameter("hang_at", |m| &mut m.hang_at, 1e9).unit("s").describe("A step ending after this never returns"),
 ];
 
 impl StaticModel for Counter {
@@ -44,7 +54,22 @@ impl StaticModel for Counter {
         if t + h > self.fail_at + 1e-12 {
             return Err(format!("told to fail after t = {}", self.fail_at));
         }
+        let end = t + h;
+        if end > self.crash_at + 1e-12 {
+            // SAFETY: raising a signal is always sound; the point is the crash.
+            unsafe { libc::raise(libc::SIGSEGV) };
+        }
+        if end > self.hang_at + 1e-12 {
+            // Hang: the point of this parameter.
+            loop {
+                std::thread::sleep(std::time::Duration::from_secs(1));
+            }
+        }
         self.y += self.u * h;
+        if end > self.nan_at + 1e-12 {
+            self.y = f64::NAN;
+            return Ok(StepEnd::Continue);
+        }
         if t + h >= self.stop_at - 1e-12 {
             return Ok(StepEnd::Terminate(format!("told to stop at t = {}", self.stop_at)));
         }

@@ -1,0 +1,176 @@
+"""The master against broken and hostile FMUs and system files: each case
+is refused with a message saying what is wrong, nothing outside a package
+is read, and the rows computed so far are kept, also when an FMU kills
+the process."""
+
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import zipfile
+
+import numpy as np
+
+from conftest import REPO, fmu_path, ssp_path
+from test_master import COUNTER, MASTER, SSD_HEAD, master, read_csv, rebuilt
+
+NAN_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="nan" guid="{nan}">
+  <CoSimulation modelIdentifier="{identifier}" canHandleVariableCommunicationStepSize="true"/>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.01"/>
+  <ModelVariables>
+    <ScalarVariable name="y" valueReference="1" causality="output" variability="continuous"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1"/></Outputs></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def c_fmu(tmp_path, name="nan", identifier="nan", library=None):
+    """An FMU of tests/c/nan_fmu.c, whose y is NaN (with fmi2OK) from its 30th step."""
+    so = tmp_path / f"{name}.so"
+    subprocess.run(["cc", "-shared", "-fPIC", "-O1", "-o", str(so), str(REPO / "tests" / "c" / "nan_fmu.c")], check=True)
+    path = tmp_path / f"{name}.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", NAN_MD.replace("{identifier}", identifier))
+        z.writestr(library or f"binaries/linux64/{identifier}.so", so.read_bytes())
+    return path
+
+
+def test_a_nan_output_stops_the_run_naming_instance_variable_and_time(tmp_path):
+    fmu = c_fmu(tmp_path)
+    out = tmp_path / "nan.csv"
+    result = master("run", fmu, "--step", 0.01, "--output", out, check=False)
+    assert result.returncode == 1
+    assert "nan" in result.stderr and '"y"' in result.stderr and "t = 0.3" in result.stderr, result.stderr
+    assert len(read_csv(out)["time"]) == 30, "the rows before the NaN are kept"
+    allowed = master("run", fmu, "--step", 0.01, "--output", out, "--allow-nonfinite")
+    assert allowed.returncode == 0 and np.isnan(read_csv(out)["nan.y"][-1])
+
+
+def test_a_model_identifier_that_leaves_the_fmu_is_refused(tmp_path):
+    for identifier in ["/tmp/evil", "../../evil", ".."]:
+        fmu = c_fmu(tmp_path, "escape", identifier, library="binaries/linux64/x.so")
+        result = master("run", fmu, check=False)
+        assert result.returncode != 0 and "not a plain file name" in result.stderr, (identifier, result.stderr)
+
+
+def test_a_truncated_library_is_refused_before_it_is_loaded(tmp_path):
+    data = (REPO / "target" / "release" / "libvalve_fmu.so").read_bytes()
+    for cut in [len(data) // 2, 5000, 100]:
+        broken = rebuilt(tmp_path, f"cut{cut}.fmu", lambda i, d: [(i, d[:cut] if i.filename.endswith(".so") else d)])
+        result = master("run", broken, check=False)
+        assert result.returncode == 1 and "not a loadable linux64 library" in result.stderr, result.stderr
+
+
+def run_limited(args, limit, tmp_path):
+    env = dict(os.environ, MASTER_UNPACKED_LIMIT=str(limit), XDG_CACHE_HOME=str(tmp_path / "cache"))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    out = subprocess.run([str(MASTER), *map(str, args)], capture_output=True, text=True, env=env, timeout=120)
+    return out, max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+
+
+def test_a_zip_bomb_is_refused_as_it_streams_and_the_limit_covers_nested_archives(tmp_path):
+    bomb = tmp_path / "bomb.fmu"
+    with zipfile.ZipFile(fmu_path("valve")) as src, zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            dst.writestr(info, src.read(info))
+        with dst.open("resources/zeros.bin", "w") as f:
+            block = bytes(1 << 20)
+            for _ in range(400):
+                f.write(block)
+    assert bomb.stat().st_size < 5 << 20
+    out, peak_kib = run_limited(["run", bomb, "--output", tmp_path / "b.csv"], 300 << 20, tmp_path)
+    assert out.returncode == 1 and "more than the limit" in out.stderr, out.stderr
+    assert peak_kib < 150 << 10, f"peak memory {peak_kib} KiB while refusing a 400 MiB entry"
+    # Two FMUs of 60 % of the limit each: each fits alone, the system does not.
+    valve_size = sum(i.file_size for i in zipfile.ZipFile(fmu_path("valve")).infolist())
+    ssd = SSD_HEAD.replace("counter.fmu", "valve.fmu").replace('<ssd:ParameterBindings><ssd:ParameterBinding source="first.ssv"/></ssd:ParameterBindings>', "")
+    ssd = ssd.replace('name="second" source="valve.fmu"', 'name="second" source="valve2.fmu"')
+    (tmp_path / "nested").mkdir()
+    shutil.copy(fmu_path("valve"), tmp_path / "nested" / "valve.fmu")
+    shutil.copy(fmu_path("valve"), tmp_path / "nested" / "valve2.fmu")
+    (tmp_path / "nested" / "two.ssd").write_text(ssd + "</ssd:System></ssd:SystemStructureDescription>")
+    alone, _ = run_limited(["run", fmu_path("valve"), "--stop-time", 0.01, "--output", tmp_path / "a.csv"], int(valve_size * 1.6), tmp_path)
+    assert alone.returncode == 0, alone.stderr
+    both, _ = run_limited(["run", tmp_path / "nested" / "two.ssd", "--stop-time", 0.01, "--output", tmp_path / "n.csv"],
+                          int(valve_size * 1.6), tmp_path)
+    assert both.returncode == 1 and "for the whole system" in both.stderr, both.stderr
+
+
+def test_time_bounds_must_be_finite_and_give_a_step(tmp_path):
+    for args, words in [(["--stop-time", "inf"], "finite"), (["--step", "1e300", "--stop-time", "0.05"], "no step"),
+                        (["--step", "nan"], "finite")]:
+        result = master("run", ssp_path("rig"), *args, "--output", tmp_path / "t.csv", check=False)
+        assert result.returncode != 0 and words in result.stderr, (args, result.stderr)
+
+
+def test_ssd_bindings_and_structure_are_checked_with_their_location(tmp_path):
+    shutil.copy(COUNTER, tmp_path / "counter.fmu")
+    close = "</ssd:Elements></ssd:System></ssd:SystemStructureDescription>"
+    head = SSD_HEAD.replace('<ssd:ParameterBindings><ssd:ParameterBinding source="first.ssv"/></ssd:ParameterBindings>', "")
+    head = head[:head.index("</ssd:Elements>")]
+
+    def binding(kind, value):
+        return (f'<ssd:Component name="third" source="counter.fmu"><ssd:ParameterBindings><ssd:ParameterBinding>'
+                f'<ssd:ParameterValues><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+                f'version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="fail_at"><ssv:{kind} value="{value}"/>'
+                f'</ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'
+                f'</ssd:ParameterBindings></ssd:Component>')
+
+    connections = "</ssd:Elements><ssd:Connections>{}</ssd:Connections></ssd:System></ssd:SystemStructureDescription>"
+    cases = {
+        "bad_real": (head + binding("Real", "soon") + close, "not a valid Real"),
+        "wrong_kind": (head + binding("Boolean", "maybe") + close, "bound as Boolean but the FMU declares it Real"),
+        "duplicate": (head + '<ssd:Component name="first" source="counter.fmu"/>' + close, 'two components are named "first"'),
+        "outside": (head.replace('source="counter.fmu"', 'source="/etc/passwd"', 1) + close, "leaves the system's folder"),
+        "fed_twice": (head + connections.format(
+            '<ssd:Connection startElement="first" startConnector="y" endElement="second" endConnector="u"/>'
+            '<ssd:Connection startElement="second" startConnector="y" endElement="second" endConnector="u"/>'),
+            "already fed"),
+        "missing_connector": (head + connections.format(
+            '<ssd:Connection startElement="first" startConnector="nothing" endElement="second" endConnector="u"/>'),
+            'no variable "nothing"'),
+        "corrupt_connection": (head + connections.format('<ssd:Connection startElement="first" endElement="second"/>'),
+                               "lacks startConnector"),
+        "unknown_element": (head + "<ssd:Whatever/>" + close, "unknown SSP element <Whatever>"),
+    }
+    for name, (text, words) in cases.items():
+        (tmp_path / f"{name}.ssd").write_text(text)
+        result = master("run", tmp_path / f"{name}.ssd", "--output", tmp_path / "x.csv", check=False)
+        assert result.returncode != 0 and words in result.stderr, (name, result.stderr)
+
+
+def rows_of(path):
+    lines = path.read_text().split("\n")
+    assert lines[-1] == "", "the file ends with a whole row"
+    width = len(lines[0].split(","))
+    assert all(len(line.split(",")) == width for line in lines[1:-1]), "no cut row"
+    return len(lines) - 2
+
+
+def test_a_crash_in_an_fmu_loses_at_most_one_block_of_rows_and_leaves_no_temp_folder(tmp_path):
+    cache = tmp_path / "cache"
+    env = dict(os.environ, XDG_CACHE_HOME=str(cache))
+    for n in [100, 1000, 9000]:
+        out = tmp_path / f"crash{n}.csv"
+        result = subprocess.run([str(MASTER), "run", str(COUNTER), "--step", "1e-3", "--stop-time", "20",
+                                 "--param", f"counter.crash_at={n * 1e-3}", "--output", str(out)],
+                                capture_output=True, text=True, env=env, timeout=120)
+        assert result.returncode == -signal.SIGSEGV, result
+        rows = rows_of(out)
+        # Rows for t = 0 .. (n-1) ms are complete when step n crashes.
+        assert n - 256 <= rows <= n, (n, rows)
+    leftovers = [p for p in (cache / "fmimaster" / "unpacked").iterdir() if p.name.startswith(".tmp")]
+    assert not leftovers
+
+
+def test_a_hanging_fmu_ends_the_run_after_the_step_timeout_with_every_row(tmp_path):
+    out = tmp_path / "hang.csv"
+    result = subprocess.run([str(MASTER), "run", str(COUNTER), "--step", "1e-3", "--stop-time", "5", "--param",
+                             "counter.hang_at=0.5", "--step-timeout", "0.5", "--output", str(out)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    assert "counter" in result.stderr and "t = 0.5 " in result.stderr and "--step-timeout" in result.stderr, result.stderr
+    assert rows_of(out) == 501, "every completed step's row is written (t = 0 to 0.5)"
