@@ -151,3 +151,34 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(512),
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        })]
+
+        /// Any bytes: refused or read back, never a panic or a huge allocation.
+        #[test]
+        fn arbitrary_bytes_are_refused_without_panicking(bytes in prop::collection::vec(any::<u8>(), 0..200)) {
+            let _ = read(&bytes, "{g}", 1);
+        }
+
+        /// A state with its bytes changed anywhere is refused.
+        #[test]
+        fn a_changed_state_is_refused(model in prop::collection::vec(any::<u8>(), 0..64), at in any::<usize>(), flip in 1..=255u8) {
+            let frame = Frame { phase: 2, time: 0.5, stop_time: None, terminated: false, dirty: false };
+            let mut bytes = write("{g}", 1, &frame, &model);
+            let k = at % bytes.len();
+            bytes[k] ^= flip;
+            let refused = read(&bytes, "{g}", 1).is_err();
+            prop_assert!(refused);
+        }
+    }
+}
