@@ -84,11 +84,12 @@ def errors_mm(csv, reference, column="cylinder.x"):
 
 
 def python_simulation(python, fmu, stop, interval, out, column):
-    """Code that runs an FMU in fmpy.simulate_fmu and saves time and piston position.
-    For a Co-Simulation FMU fmpy's communication step is the output interval."""
+    """Code that runs an FMU in fmpy.simulate_fmu and saves time and piston position
+    (fmpy records just that variable, for every tool alike). For a
+    Co-Simulation FMU fmpy's communication step is the output interval."""
     return [str(python), "-c",
             "import numpy as np; from fmpy import simulate_fmu; "
-            f"r = simulate_fmu({str(fmu)!r}, stop_time={stop}, output_interval={interval}); "
+            f"r = simulate_fmu({str(fmu)!r}, stop_time={stop}, output_interval={interval}, output=[{column!r}]); "
             f"np.savetxt({str(out)!r}, np.c_[r['time'], r[{column!r}]], delimiter=',', header='time,cylinder.x', comments='')"]
 
 
@@ -120,6 +121,7 @@ def main():
     parser.add_argument("--stop", type=float, default=10.0)
     parser.add_argument("--repeat", type=int, default=5, help="runs of each quick tool; the fastest counts")
     parser.add_argument("--callgrind", action="store_true")
+    parser.add_argument("--quick", action="store_true", help="only the bundled master, the packed rig and the C container")
     args = parser.parse_args()
     h, stop, repeat = args.step, args.stop, args.repeat
     subprocess.run(["bash", str(BENCH / "venv.sh")], check=True)
@@ -153,7 +155,19 @@ def main():
     row(f"monolithic rig (no FMI, δ = {h * 1e3:g} ms)",
         fastest([REPO / "target/release/rig", "reference", "--stop", stop, "--delta", h, "--csv", csv], 120, repeat), csv)
 
-    for parallel in [False, True]:
+    # The rig packed as one FMU (`master pack`), run by fmpy; and fmpy's own
+    # loop, timed on a trivial FMU (the test gain) at the same interval.
+    packed = {}
+    for interval in [1e-3, h]:
+        csv = tmp / f"packed-{interval}.csv"
+        result = fastest(python_simulation(venv, REPO / "fmu/rig.fmu", stop, interval, csv, "cylinder.x"), 120, repeat)
+        row(f"fmpy.simulate_fmu of fmu/rig.fmu (packed), output interval {interval * 1e3:g} ms", result, csv,
+            f"{max(1, round(interval / h))} inner steps per call")
+        loop = fastest(python_simulation(venv, REPO / "target/test-fmus/gain.fmu", stop, interval, tmp / "loop.csv", "y"), 120, repeat)
+        packed[interval] = (result[0], loop[0])
+        print(f"  fmpy's own loop on a trivial FMU at {interval * 1e3:g} ms: {loop[0]:.3f} s", flush=True)
+
+    for parallel in ([False] if args.quick else [False, True]):
         fmu = tmp / f"c-container-{parallel}.fmu"
         subprocess.run([container_venv, REPO / "tests/make_rig_container.py", REPO / "fmu", fmu] + (["parallel"] if parallel else []),
                        check=True, capture_output=True)
@@ -164,7 +178,7 @@ def main():
         row(f"fmpy 0.3.27 C FMUContainer, parallelDoStep {'on' if parallel else 'off'}", result, csv,
             "results every step (its step is fmpy's output interval)")
 
-    for parallel in [False, True]:
+    for parallel in ([] if args.quick else [False, True]):
         fmu = tmp / f"rust-container-{parallel}.fmu"
         subprocess.run([venv, BENCH / "make_rust_container.py", REPO / "fmu", fmu, str(h), "--fix-types"]
                        + (["parallel"] if parallel else []), check=True, capture_output=True)
@@ -175,7 +189,7 @@ def main():
         row(f"fmpy 0.3.32 Rust container_fmu, parallelDoStep {'on' if parallel else 'off'}", result, csv,
             "patched: connection types Float64; outputs read one value reference late")
 
-    for mt in [False, True]:
+    for mt in ([] if args.quick else [False, True]):
         built = subprocess.run([fmt_venv, BENCH / "make_fmt_container.py", REPO / "fmu", tmp / "fmt", str(h)]
                                + (["mt"] if mt else []), capture_output=True, text=True)
         if built.returncode != 0:
@@ -206,9 +220,21 @@ def main():
                 f"r = simulate_ssp({str(REPO / 'fmu/rig.ssp')!r}, stop_time={span}, step_size={h}); "
                 f"np.savetxt({str(csv)!r}, np.c_[r['time'], r['cylinder.x']], delimiter=',', header='time,cylinder.x', comments='')"]
 
-    scaled("fmpy 0.3.32 fmpy.ssp.simulate_ssp", fmpy_ssp, tmp / "fmpy-ssp.csv", "")
-    scaled("CoFmuPy 1.0.0 (Jacobi)", lambda span, csv: [cofmupy_venv, BENCH / "cofmupy_rig.py", REPO / "fmu", span, h, csv],
-           tmp / "cofmupy.csv", "records every step; start transient differs")
+    if not args.quick:
+        scaled("fmpy 0.3.32 fmpy.ssp.simulate_ssp", fmpy_ssp, tmp / "fmpy-ssp.csv", "")
+        scaled("CoFmuPy 1.0.0 (Jacobi)", lambda span, csv: [cofmupy_venv, BENCH / "cofmupy_rig.py", REPO / "fmu", span, h, csv],
+               tmp / "cofmupy.csv", "records every step; start transient differs")
+
+    walls = {name: wall for name, wall, *_ in rows}
+    master_wall = walls["bundled master"]
+    container = walls.get("fmpy 0.3.27 C FMUContainer, parallelDoStep off")
+    print()
+    for interval, (wall, loop) in packed.items():
+        if wall is None or loop is None:
+            continue
+        print(f"packed rig in fmpy at {interval * 1e3:g} ms: {wall:.3f} s, less fmpy's loop ({loop:.3f} s) {wall - loop:.3f} s, "
+              f"{(wall - loop) / master_wall:.2f}× the bundled master's {master_wall:.3f} s"
+              + (f"; the C container at the same step is {container / wall:.1f}× slower" if container and interval == h else ""))
 
     machine = subprocess.run(["uname", "-srm"], capture_output=True, text=True).stdout.strip()
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), "?")

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds every crate in release mode, packs each FMU crate under fmu/ into
 # fmu/<name>.fmu, the test FMUs into target/test-fmus/, and the rig's two
-# variants into fmu/rig.ssp and fmu/rig-long.ssp.
+# variants into fmu/rig.ssp and fmu/rig-long.ssp, and each of those as one
+# FMU, fmu/rig.fmu and fmu/rig-long.fmu (`master pack`).
 # With --update-xml, also rewrites the reviewed copies in xml/ (review the diff).
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -26,4 +27,6 @@ mkdir -p "$xml_out"
 "$release/rig" ssd --out "$xml_out"
 for variant in rig rig-long; do
     "$release/package-fmus" ssp "$xml_out/$variant.ssd" --fmus "$repo/fmu" --out "$repo/fmu/$variant.ssp"
+    # The whole rig as one FMU, packed by the bundled master.
+    "$release/master" pack "$repo/fmu/$variant.ssp" --out "$repo/fmu/$variant.fmu"
 done

@@ -84,6 +84,12 @@ impl Context<'_> {
     pub fn warn(&mut self, message: &str) {
         self.logger.log(Category::Warning, message);
     }
+
+    /// A message in any category: for a model that relays the messages of
+    /// the models inside it.
+    pub fn log(&mut self, category: Category, message: &str) {
+        self.logger.log(category, message);
+    }
 }
 
 /// The value store of a model whose table is built at run time:

@@ -188,6 +188,13 @@ impl<M> Variable<M> {
         }
     }
 
+    /// A variable of a table built at run time, with owned texts.
+    pub fn owned(name: String, field: Field<M>, causality: Causality, variability: Variability) -> Self {
+        let mut v = Self::new("", field, causality, variability);
+        v.name = Cow::Owned(name);
+        v
+    }
+
     pub const fn unit(mut self, unit: &'static str) -> Self {
         put(&mut self.unit, Some(Cow::Borrowed(unit)));
         self

@@ -33,6 +33,10 @@ pub struct CoSimulation {
     pub model_identifier: String,
     #[serde(rename = "@canHandleVariableCommunicationStepSize", default)]
     pub can_handle_variable_step: Option<bool>,
+    #[serde(rename = "@canGetAndSetFMUstate", default)]
+    pub can_get_and_set_state: Option<bool>,
+    #[serde(rename = "@canSerializeFMUstate", default)]
+    pub can_serialize_state: Option<bool>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -107,6 +111,11 @@ impl ScalarVariable {
             .or(self.enumeration.as_ref())
             .or(self.boolean.as_ref())
             .or(self.string.as_ref())
+    }
+
+    /// The start value as the modelDescription writes it.
+    pub fn start(&self) -> Option<&str> {
+        self.attributes().and_then(|a| a.start.as_deref())
     }
 
     pub fn unit(&self) -> Option<&str> {

@@ -27,11 +27,28 @@ pub fn status_name(status: RawStatus) -> String {
     Status::from_raw(status).map_or_else(|| format!("an undefined status {status}"), |s| s.name().to_string())
 }
 
+/// Where an instance's messages go besides the error reports.
+#[derive(Clone)]
+pub enum Logging {
+    /// To stderr, from this status up.
+    Echo(RawStatus),
+    /// Into a queue the owner drains (a packed system relays them).
+    Relay(Arc<Mutex<Vec<Relayed>>>),
+}
+
+/// A message kept for relaying.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Relayed {
+    pub instance: String,
+    pub status: RawStatus,
+    pub category: String,
+    pub message: String,
+}
+
 /// What the logger callback sees as componentEnvironment: one per instance.
 pub struct Environment {
     pub name: String,
-    /// Messages at or above this status go to stderr.
-    pub echo_from: RawStatus,
+    pub logging: Logging,
     /// Only what an error report quotes is kept, so a chatty FMU costs no memory.
     pub messages: Mutex<LastMessages>,
 }
@@ -79,8 +96,14 @@ pub unsafe extern "C" fn master_log_message(
             eprintln!("[{instance}] {} {category}: {message}", status_name(status));
             return;
         };
-        if status >= env.echo_from {
-            eprintln!("[{}] {} {category}: {message}", env.name, status_name(status));
+        match &env.logging {
+            Logging::Echo(from) if status >= *from => eprintln!("[{}] {} {category}: {message}", env.name, status_name(status)),
+            Logging::Echo(_) => {}
+            Logging::Relay(queue) => {
+                if let Ok(mut queue) = queue.lock() {
+                    queue.push(Relayed { instance: env.name.clone(), status, category, message: message.clone() });
+                }
+            }
         }
         if let Ok(mut messages) = env.messages.lock() {
             if status >= 1 {
@@ -111,6 +134,10 @@ impl std::fmt::Display for CallError {
     }
 }
 
+/// An FMU state an instance read back from bytes, to be set or dropped by
+/// [`Instance::take_state`] on the same instance.
+pub struct ReadState(fmi2_sys::FmuState);
+
 /// How a communication step ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Step {
@@ -128,8 +155,8 @@ pub struct Instance {
 }
 
 impl Instance {
-    pub fn new(fmu: Arc<Fmu>, name: &str, logging_on: bool, echo_from: RawStatus) -> Result<Instance, Error> {
-        let env = Box::new(Environment { name: name.to_string(), echo_from, messages: Mutex::default() });
+    pub fn new(fmu: Arc<Fmu>, name: &str, logging_on: bool, logging: Logging) -> Result<Instance, Error> {
+        let env = Box::new(Environment { name: name.to_string(), logging, messages: Mutex::default() });
         let callbacks = Box::new(CallbackFunctions {
             logger: Some(master_logger),
             allocate_memory: Some(calloc),
@@ -295,6 +322,57 @@ impl Instance {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
         self.check("fmi2Terminate", unsafe { (f.terminate)(self.component) })
+    }
+
+    /// The instance's whole state as bytes (fmi2GetFMUstate, then serialized).
+    pub fn save_state(&self) -> Result<Vec<u8>, CallError> {
+        let f = &self.fmu.library.functions;
+        let mut state: fmi2_sys::FmuState = std::ptr::null_mut();
+        // SAFETY: a live instance; `state` is a valid slot for the FMU to fill.
+        self.check("fmi2GetFMUstate", unsafe { (f.get_fmu_state)(self.component, &mut state) })?;
+        let mut size = 0usize;
+        // SAFETY: a live instance and the state it just gave.
+        let sized = self.check("fmi2SerializedFMUstateSize", unsafe { (f.serialized_fmu_state_size)(self.component, state, &mut size) });
+        let mut bytes = vec![0u8; if sized.is_ok() { size } else { 0 }];
+        let written = sized.and_then(|()| {
+            // SAFETY: `bytes` holds the `size` bytes the FMU asked for.
+            self.check("fmi2SerializeFMUstate", unsafe {
+                (f.serialize_fmu_state)(self.component, state, bytes.as_mut_ptr() as *mut fmi2_sys::Byte, size)
+            })
+        });
+        // SAFETY: the state came from this instance and is freed once.
+        let _ = unsafe { (f.free_fmu_state)(self.component, &mut state) };
+        written.map(|()| bytes)
+    }
+
+    /// Reads bytes of [`Instance::save_state`] into an FMU state, without setting it.
+    pub fn read_state(&self, bytes: &[u8]) -> Result<ReadState, CallError> {
+        let f = &self.fmu.library.functions;
+        let mut state: fmi2_sys::FmuState = std::ptr::null_mut();
+        // SAFETY: a live instance; `bytes` is valid for its length.
+        self.check("fmi2DeSerializeFMUstate", unsafe {
+            (f.deserialize_fmu_state)(self.component, bytes.as_ptr() as *const fmi2_sys::Byte, bytes.len(), &mut state)
+        })?;
+        Ok(ReadState(state))
+    }
+
+    /// Sets (when `set`) and frees a state from [`Instance::read_state`] of
+    /// this instance.
+    pub fn take_state(&self, state: ReadState, set: bool) -> Result<(), CallError> {
+        let mut state = state.0;
+        let f = &self.fmu.library.functions;
+        // SAFETY: a live instance and a state it made.
+        let result = if set { self.check("fmi2SetFMUstate", unsafe { (f.set_fmu_state)(self.component, state) }) } else { Ok(()) };
+        // SAFETY: the state came from this instance and is freed once.
+        let _ = unsafe { (f.free_fmu_state)(self.component, &mut state) };
+        result
+    }
+
+    /// Asks the FMU for its debug logging, all categories.
+    pub fn set_debug_logging(&self, on: bool) -> Result<(), CallError> {
+        let f = &self.fmu.library.functions;
+        // SAFETY: a live instance; no categories are passed.
+        self.check("fmi2SetDebugLogging", unsafe { (f.set_debug_logging)(self.component, on as c_int, 0, std::ptr::null()) })
     }
 
     /// fmi2Reset: back to the state right after instantiation.

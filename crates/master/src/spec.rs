@@ -70,6 +70,9 @@ pub struct SystemSpec {
     pub stop_time: Option<f64>,
     pub step: Option<f64>,
     pub scheme: Option<Scheme>,
+    /// Every file the description names (FMUs, parameter files), relative
+    /// to its folder, for packing the system with them.
+    pub files: Vec<PathBuf>,
 }
 
 // ----- pass 1: structure -----------------------------------------------------
@@ -431,6 +434,9 @@ impl SystemSpec {
                     (Some(file), None) => {
                         let origin = format!("{what}: {file}");
                         let path = inside(base, &file, &format!("{what}: component \"{name}\" parameter file"))?;
+                        if !spec.files.contains(&PathBuf::from(&file)) {
+                            spec.files.push(PathBuf::from(&file));
+                        }
                         let text = std::fs::read_to_string(&path)
                             .map_err(|e| Error::new(format!("{what}: cannot read parameter file {file}: {e}")))?;
                         check_structure(&text, &origin, "ParameterSet")?;
@@ -447,6 +453,9 @@ impl SystemSpec {
             }
             if spec.components.iter().any(|o: &ComponentSpec| o.name == name) {
                 return Err(Error::new(format!("{what}: two components are named \"{name}\"")));
+            }
+            if !spec.files.contains(&PathBuf::from(&source)) {
+                spec.files.push(PathBuf::from(&source));
             }
             let source = inside(base, &source, &format!("{what}: component \"{name}\" source"))?;
             spec.components.push(ComponentSpec { name, source, parameters: bound });

@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use crate::archive::{unpack, Budget, Unpacked};
 use crate::fmu::{Fmu, ScalarVariable};
-use crate::instance::{CallError, Instance, Step};
+use crate::instance::{CallError, Instance, Logging, Relayed, Step};
 use crate::parallel::Team;
 use crate::spec::{ComponentSpec, Scheme, SystemSpec};
 use crate::value::{Kind, Value};
@@ -98,8 +98,20 @@ pub struct System {
     pub allow_nonfinite: std::cell::Cell<bool>,
     /// Which doStep is running since when, for a watchdog.
     pub clock: Arc<StepClock>,
+    /// Where the system description came from, for packing it.
+    pub source: Option<Source>,
     /// The unpacked .ssp, kept while the FMUs are in use.
     _unpacked: Option<Unpacked>,
+}
+
+/// A system description and the files it names.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// The folder its relative paths start from.
+    pub dir: std::path::PathBuf,
+    pub ssd: String,
+    /// Relative to `dir`.
+    pub files: Vec<std::path::PathBuf>,
 }
 
 /// The doStep in progress, for a watchdog on another thread.
@@ -192,6 +204,15 @@ impl System {
     /// one, named after its modelIdentifier). FMU messages at `echo_from`
     /// (an fmi2Status) or worse go to stderr.
     pub fn load(path: &Path, logging_on: bool, echo_from: i32) -> Result<System, Error> {
+        Self::load_with(path, logging_on, Logging::Echo(echo_from))
+    }
+
+    /// Loads `path` with every FMU message kept in `queue` instead of printed.
+    pub fn load_relaying(path: &Path, logging_on: bool, queue: Arc<std::sync::Mutex<Vec<Relayed>>>) -> Result<System, Error> {
+        Self::load_with(path, logging_on, Logging::Relay(queue))
+    }
+
+    fn load_with(path: &Path, logging_on: bool, logging: Logging) -> Result<System, Error> {
         let what = path.display().to_string();
         let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let budget = Budget::new();
@@ -208,21 +229,27 @@ impl System {
                     step: experiment.as_ref().and_then(|d| d.step_size),
                     ..Default::default()
                 };
-                Self::build(spec, HashMap::from([(path.to_path_buf(), fmu)]), &budget, logging_on, echo_from)
+                Self::build(spec, HashMap::from([(path.to_path_buf(), fmu)]), &budget, logging_on, logging.clone())
             }
             "ssp" => {
                 let unpacked = unpack(path, &budget)?;
                 let xml = std::fs::read_to_string(unpacked.path().join("SystemStructure.ssd"))
                     .map_err(|_| Error::new(format!("{what} has no SystemStructure.ssd")))?;
                 let spec = SystemSpec::from_ssd(&xml, unpacked.path(), &what)?;
-                let mut system = Self::build(spec, HashMap::new(), &budget, logging_on, echo_from)?;
+                let source = Source { dir: unpacked.path().to_path_buf(), ssd: xml, files: spec.files.clone() };
+                let mut system = Self::build(spec, HashMap::new(), &budget, logging_on, logging)?;
+                system.source = Some(source);
                 system._unpacked = Some(unpacked);
                 Ok(system)
             }
             "ssd" => {
                 let xml = std::fs::read_to_string(path).map_err(|e| Error::new(format!("cannot read {what}: {e}")))?;
                 let base = path.parent().unwrap_or(Path::new("."));
-                Self::build(SystemSpec::from_ssd(&xml, base, &what)?, HashMap::new(), &budget, logging_on, echo_from)
+                let spec = SystemSpec::from_ssd(&xml, base, &what)?;
+                let source = Source { dir: base.to_path_buf(), ssd: xml, files: spec.files.clone() };
+                let mut system = Self::build(spec, HashMap::new(), &budget, logging_on, logging)?;
+                system.source = Some(source);
+                Ok(system)
             }
             _ => Err(Error::new(format!("{what}: expected a .ssp, .ssd or .fmu file"))),
         }
@@ -235,7 +262,7 @@ impl System {
         mut fmus: HashMap<std::path::PathBuf, Arc<Fmu>>,
         budget: &Budget,
         logging_on: bool,
-        echo_from: i32,
+        logging: Logging,
     ) -> Result<System, Error> {
         let mut components = Vec::with_capacity(spec.components.len());
         for c in &spec.components {
@@ -265,7 +292,7 @@ impl System {
                 })
                 .collect();
             let real_outputs = outputs.iter().all(|o| o.kind == Kind::Real).then(|| outputs.iter().map(|o| o.vr).collect());
-            let instance = Instance::new(fmu, &c.name, logging_on, echo_from)?;
+            let instance = Instance::new(fmu, &c.name, logging_on, logging.clone())?;
             components.push(Component { name: c.name.clone(), instance, outputs, real_outputs });
         }
         let mut system = System {
@@ -279,6 +306,7 @@ impl System {
             defaults: Defaults { start: spec.start_time, stop: spec.stop_time, step: spec.step, scheme: spec.scheme },
             allow_nonfinite: false.into(),
             clock: Arc::default(),
+            source: None,
             _unpacked: None,
         };
         for conn in &spec.connections {

@@ -27,11 +27,54 @@ impl RigParams {
     /// A variant as its SSD has it: the components' defaults with the
     /// variant's bound values, and the given controller.
     pub fn new(variant: Variant, mode: Mode, kp: f64, frequency: f64) -> Self {
-        let tube = TubeParams { length: variant.tube_length(), ..TubeParams::DEFAULT };
+        let bindings = variant.bindings().into_iter().map(|(c, v, x)| (format!("{c}.{v}"), x)).collect::<Vec<_>>();
+        Self::bound(&bindings, mode, kp, frequency).expect("a variant binds what the reference models")
+    }
+
+    /// The rig of a built system file: the components' defaults with the
+    /// values its SSD binds (read, not fitted again), and the given controller.
+    pub fn from_system(path: &std::path::Path, mode: Mode, kp: f64, frequency: f64) -> Result<Self, String> {
+        let what = path.display().to_string();
+        let unpacked = master::archive::unpack(path, &master::archive::Budget::new()).map_err(|e| e.to_string())?;
+        let xml = std::fs::read_to_string(unpacked.path().join("SystemStructure.ssd")).map_err(|e| format!("{what}: {e}"))?;
+        let spec = master::spec::SystemSpec::from_ssd(&xml, unpacked.path(), &what).map_err(|e| e.to_string())?;
+        let mut bindings = Vec::new();
+        for c in &spec.components {
+            for p in &c.parameters {
+                let value = p
+                    .text
+                    .trim()
+                    .parse::<f64>()
+                    .map_err(|_| format!("{what}: {}.{} = {} is not a number", c.name, p.name, p.text))?;
+                bindings.push((format!("{}.{}", c.name, p.name), value));
+            }
+        }
+        Self::bound(&bindings, mode, kp, frequency)
+    }
+
+    /// The defaults with `component.variable` values applied; one the
+    /// reference does not model is an error.
+    fn bound(bindings: &[(String, f64)], mode: Mode, kp: f64, frequency: f64) -> Result<Self, String> {
+        let mut tube = TubeParams::DEFAULT;
         let cylinder = CylinderParams::DEFAULT;
-        let poles = variant.poles();
-        let (omega_p, zeta_p) = (poles.omega, poles.zeta);
-        RigParams {
+        let (mut omega_p, mut zeta_p, mut lengths) =
+            (ControllerParams::DEFAULT.omega_p, ControllerParams::DEFAULT.zeta_p, [None; 2]);
+        for (name, value) in bindings {
+            match name.as_str() {
+                "tube_a.length" => lengths[0] = Some(*value),
+                "tube_b.length" => lengths[1] = Some(*value),
+                "controller.omega_p" => omega_p = *value,
+                "controller.zeta_p" => zeta_p = *value,
+                other => return Err(format!("the monolithic reference does not model a binding of {other}")),
+            }
+        }
+        if lengths[0] != lengths[1] {
+            return Err(format!("the monolithic reference needs equal tubes, not {lengths:?}"));
+        }
+        if let Some(length) = lengths[0] {
+            tube.length = length;
+        }
+        Ok(RigParams {
             valve: ValveParams::DEFAULT,
             tube,
             cylinder,
@@ -44,7 +87,7 @@ impl RigParams {
                 ref_frequency: frequency,
                 ..ControllerParams::DEFAULT
             },
-        }
+        })
     }
 }
 

@@ -4,9 +4,9 @@
 //!   thesis matrix and each controller's gain scan; writes summary.csv,
 //!   summary.md and the plots.
 //! - `rig ssd --out DIR`: writes the variants' SSDs (rig.ssd, rig-long.ssd).
-//! - `rig reference [--variant rig] [--stop S] [--delta D] [--csv FILE]`: the
-//!   monolithic rig (PZ at the documented equal gain, 1 Hz), its wall time
-//!   and final position, for the benchmark.
+//! - `rig reference [--system fmu/rig.ssp] [--stop S] [--delta D] [--csv FILE]`:
+//!   the monolithic rig with the system's bound values (PZ at the documented
+//!   equal gain, 1 Hz), its wall time and final position, for the benchmark.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -49,9 +49,9 @@ enum Command {
     },
     /// Run the monolithic rig and print its wall time and final position.
     Reference {
-        /// The variant: rig or rig-long.
-        #[arg(long, default_value = "rig")]
-        variant: String,
+        /// The built system whose bound values it takes.
+        #[arg(long, default_value = "fmu/rig.ssp")]
+        system: PathBuf,
         #[arg(long, default_value_t = 10.0)]
         stop: f64,
         /// Internal step [s].
@@ -61,10 +61,6 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
-}
-
-fn variant(name: &str) -> Result<Variant, String> {
-    Variant::named(name).ok_or_else(|| format!("unknown variant \"{name}\"; the variants are rig, rig-long"))
 }
 
 fn main() -> ExitCode {
@@ -89,23 +85,24 @@ fn main() -> ExitCode {
             println!("wrote {}", path.display());
             Ok(())
         }),
-        Command::Reference { variant: name, stop, delta, csv } => variant(&name).and_then(|v| {
-            let params = rig::RigParams::new(v, Mode::PZ, ControllerParams::DEFAULT.kp, 1.0);
-            let began = std::time::Instant::now();
-            let states = rig::reference(&params, stop, delta, 1e-3);
-            let wall = began.elapsed().as_secs_f64();
-            println!("wall {wall:.4} s, final x {:.6} m, {} samples", states.last().map_or(f64::NAN, |s| s.x), states.len());
-            let Some(path) = csv else { return Ok(()) };
-            let write = || -> std::io::Result<()> {
-                let mut out = std::io::BufWriter::new(std::fs::File::create(&path)?);
-                writeln!(out, "time,cylinder.x")?;
-                for s in &states {
-                    writeln!(out, "{},{}", s.t, s.x)?;
-                }
-                out.flush()
-            };
-            write().map_err(|e| format!("cannot write {}: {e}", path.display()))
-        }),
+        Command::Reference { system, stop, delta, csv } => {
+            rig::RigParams::from_system(&system, Mode::PZ, ControllerParams::DEFAULT.kp, 1.0).and_then(|params| {
+                let began = std::time::Instant::now();
+                let states = rig::reference(&params, stop, delta, 1e-3);
+                let wall = began.elapsed().as_secs_f64();
+                println!("wall {wall:.4} s, final x {:.6} m, {} samples", states.last().map_or(f64::NAN, |s| s.x), states.len());
+                let Some(path) = csv else { return Ok(()) };
+                let write = || -> std::io::Result<()> {
+                    let mut out = std::io::BufWriter::new(std::fs::File::create(&path)?);
+                    writeln!(out, "time,cylinder.x")?;
+                    for s in &states {
+                        writeln!(out, "{},{}", s.t, s.x)?;
+                    }
+                    out.flush()
+                };
+                write().map_err(|e| format!("cannot write {}: {e}", path.display()))
+            })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

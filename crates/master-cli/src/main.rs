@@ -6,7 +6,8 @@
 //!
 //! `master inspect <system>` lists components, variables and unconnected inputs.
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -77,6 +78,16 @@ enum Command {
     },
     /// List the components, their variables and the unconnected inputs.
     Inspect { system: PathBuf },
+    /// Pack a system (.ssp or .ssd) of FMI 2.0 CS FMUs into one FMI 2.0 CS FMU.
+    Pack {
+        system: PathBuf,
+        /// The FMU to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// The packed-system engine library; default: libpacked.so beside this program.
+        #[arg(long)]
+        engine: Option<PathBuf>,
+    },
 }
 
 /// A progress bar for runs longer than a second.
@@ -220,6 +231,67 @@ fn inspect(path: &std::path::Path) -> Result<(), Error> {
     Ok(())
 }
 
+/// Writes `out`: the engine library as binaries/linux64/<id>.so, the system
+/// description and the files it names under resources/, and the
+/// modelDescription the engine builds from them (the same it builds again
+/// at fmi2Instantiate, so the GUIDs agree).
+fn pack(system: &Path, out: &Path, engine: Option<PathBuf>) -> Result<(), Error> {
+    let fail = |e: &dyn std::fmt::Display| Error::new(format!("master pack: {e}"));
+    let engine = match engine {
+        Some(path) => path,
+        None => std::env::current_exe().map_err(|e| fail(&e))?.with_file_name("libpacked.so"),
+    };
+    let binary = std::fs::read(&engine).map_err(|e| {
+        Error::new(format!(
+            "cannot read the packed-system engine {}: {e} (build it with cargo build --release, or give --engine)",
+            engine.display()
+        ))
+    })?;
+    let source = System::load(system, false, 3)?
+        .source
+        .ok_or_else(|| Error::new(format!("{}: master pack takes an .ssp or an .ssd", system.display())))?;
+    // The resources as the packed FMU will have them, staged to build its description.
+    let staging = std::env::temp_dir().join(format!("fmimaster-pack-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&staging);
+    let staged = || -> Result<(String, String), Error> {
+        std::fs::create_dir_all(&staging).map_err(|e| fail(&e))?;
+        std::fs::write(staging.join(packed::SYSTEM_FILE), &source.ssd).map_err(|e| fail(&e))?;
+        for file in &source.files {
+            let target = staging.join(file);
+            if let Some(parent) = target.parent() {
+                std::fs::create_dir_all(parent).map_err(|e| fail(&e))?;
+            }
+            std::fs::copy(source.dir.join(file), &target)
+                .map_err(|e| Error::new(format!("cannot copy {}: {e}", file.display())))?;
+        }
+        let model = packed::PackedSystem::load(&staging.join(packed::SYSTEM_FILE), false).map_err(Error::new)?;
+        let description = fmi2_export::model_description::model_description(&model);
+        Ok((fmi2_export::Model::info(&model).identifier.to_string(), description))
+    };
+    let staged = staged();
+    let written = staged.and_then(|(identifier, description)| {
+        let file = std::fs::File::create(out).map_err(|e| Error::new(format!("cannot create {}: {e}", out.display())))?;
+        let mut zip = zip::ZipWriter::new(file);
+        let deflated = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        let mut add = |name: &str, data: &[u8], mode: u32| -> Result<(), Error> {
+            zip.start_file(name, deflated.unix_permissions(mode)).map_err(|e| fail(&e))?;
+            zip.write_all(data).map_err(|e| fail(&e))
+        };
+        add("modelDescription.xml", description.as_bytes(), 0o644)?;
+        add(&format!("binaries/linux64/{identifier}.so"), &binary, 0o755)?;
+        add(&format!("resources/{}", packed::SYSTEM_FILE), source.ssd.as_bytes(), 0o644)?;
+        for file in &source.files {
+            let data = std::fs::read(source.dir.join(file)).map_err(|e| fail(&e))?;
+            add(&format!("resources/{}", file.display()), &data, 0o644)?;
+        }
+        zip.finish().map_err(|e| fail(&e))?;
+        println!("packed {} as {} (modelIdentifier {identifier})", system.display(), out.display());
+        Ok(())
+    });
+    let _ = std::fs::remove_dir_all(&staging);
+    written
+}
+
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run {
@@ -254,6 +326,7 @@ fn main() -> ExitCode {
             step_timeout,
         }),
         Command::Inspect { system } => inspect(&system).map(|()| ExitCode::SUCCESS),
+        Command::Pack { system, out, engine } => pack(&system, &out, engine).map(|()| ExitCode::SUCCESS),
     };
     result.unwrap_or_else(|e| {
         eprintln!("master: {e}");
