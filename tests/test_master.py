@@ -323,9 +323,9 @@ def test_the_thesis_study_writes_its_report(tmp_path):
     assert len(rows) == 18
     for r in rows:
         assert float(r["air_kg"]) > 0 and float(r["exergy_j"]) > 0 and 0 < float(r["eta_cylinder"]) < 1
-        # Charging on α_in = 1.4 at constant temperature: the residual is
-        # about (1 − α_in) of the air charged, so a large negative share.
-        assert -0.6 < float(r["chamber_mass_residual_kg"]) / float(r["air_kg"]) < -0.2
+        # The energy equation conserves the chambers' mass: what the port
+        # flows brought in is what they hold, up to the rectangle rule.
+        assert abs(float(r["chamber_mass_residual_kg"]) / float(r["air_kg"])) < 0.02
     pz = {float(r["frequency_hz"]): float(r["e_rms_m"]) for r in rows if r["controller"] == "PZ" and r["tube_m"] == "0.55"}
     assert pz[0.5] < pz[1.0] < pz[2.5], "faster commands are harder to track"
     text = (out / "summary.md").read_text()

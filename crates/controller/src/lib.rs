@@ -150,9 +150,9 @@ impl ControllerParams {
         kd: 0.05,
         // Poles fitted for the default rig with 0.55 m tubes (`rig::plant`;
         // a test keeps these in step with the fit).
-        omega_p: 105.7,
-        zeta_p: 0.190,
-        omega_d: 3.0 * 105.7,
+        omega_p: 111.5,
+        zeta_p: 0.1805,
+        omega_d: 3.0 * 111.5,
         zeta_d: 0.7,
         i_center: 0.5,
         i_max: 1.0,

@@ -5,7 +5,7 @@
 use fmi2_export::{Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
-use crate::{Cylinder, CylinderParams, Port, MAX_SUBSTEP, STOP_YIELD};
+use crate::{Cylinder, CylinderParams, Port, ThermalModel, MAX_SUBSTEP, STOP_YIELD};
 
 /// Most internal steps one doStep may take (a doStep of about 52 s).
 pub const MAX_SUBSTEPS_PER_STEP: usize = 1 << 20;
@@ -24,6 +24,10 @@ pub struct CylinderFmu {
     x: f64,
     v: f64,
     f_pneumatic: f64,
+    t_a: f64,
+    t_b: f64,
+    m_a: f64,
+    m_b: f64,
     params: CylinderParams,
     cylinder: Option<Cylinder>,
 }
@@ -33,7 +37,7 @@ const PORT_KNOWNS: &[&str] = &["bore", "rod", "stroke", "x0", "p_a0", "p_b0", "p
 
 type Var = Variable<CylinderFmu>;
 
-static VARIABLES: [Variable<CylinderFmu>; 31] = {
+static VARIABLES: [Variable<CylinderFmu>; 38] = {
     let d = CylinderParams::DEFAULT;
     [
         Var::input("c_a", |m| &mut m.c_a, air::P_ATM).unit("Pa").describe("Wave arriving at port A"),
@@ -57,6 +61,10 @@ static VARIABLES: [Variable<CylinderFmu>; 31] = {
             .unit("N")
             .describe("p_a*A_A - p_b*A_B - p_atm*A_rod")
             .depends_on(STATE_KNOWNS),
+        Var::output("T_a", |m| &mut m.t_a).unit("K").describe("Air temperature in chamber A").depends_on(&["T"]),
+        Var::output("T_b", |m| &mut m.t_b).unit("K").describe("Air temperature in chamber B").depends_on(&["T"]),
+        Var::output("m_a", |m| &mut m.m_a).unit("kg").describe("Air mass in chamber A").depends_on(STATE_KNOWNS),
+        Var::output("m_b", |m| &mut m.m_b).unit("kg").describe("Air mass in chamber B").depends_on(STATE_KNOWNS),
         Var::parameter("bore", |m| &mut m.params.bore, d.bore).unit("m").range(Range::Positive).describe("Bore"),
         Var::parameter("rod", |m| &mut m.params.rod, d.rod)
             .unit("m")
@@ -113,6 +121,23 @@ static VARIABLES: [Variable<CylinderFmu>; 31] = {
         Var::parameter("p_a0", |m| &mut m.params.p_a0, d.p_a0)
             .unit("Pa")
             .describe("Initial pressure in A; <= 0 balances p_b0 and the start F_load"),
+        Var::integer_parameter(
+            "thermal_model",
+            |m| m.params.thermal_model as i32,
+            |m, k| m.params.thermal_model = ThermalModel::from_index(k),
+            1,
+            0,
+            1,
+        )
+        .describe("0: polytropic at constant temperature (Richer & Hurmuzlu), 1: energy equation with wall heat"),
+        Var::parameter("h_wall", |m| &mut m.params.h_wall, d.h_wall)
+            .unit("W/(m2.K)")
+            .range(Range::NonNegative)
+            .describe("Wall heat-transfer coefficient of the energy equation; 0 is adiabatic"),
+        Var::parameter("T_wall", |m| &mut m.params.t_wall, d.t_wall)
+            .unit("K")
+            .range(Range::Positive)
+            .describe("Wall temperature of the energy equation"),
         Var::parameter("p_b0", |m| &mut m.params.p_b0, d.p_b0)
             .unit("Pa")
             .range(Range::Positive)
@@ -132,16 +157,20 @@ impl CylinderFmu {
         self.x = cyl.x;
         self.v = cyl.v;
         self.f_pneumatic = cyl.f_pneumatic();
+        self.t_a = cyl.t_a;
+        self.t_b = cyl.t_b;
+        self.m_a = cyl.m_a;
+        self.m_b = cyl.m_b;
     }
 }
 
 impl StaticModel for CylinderFmu {
     const INFO: &'static ModelInfo = &ModelInfo::new(
         "cylinder",
-        "Double-acting pneumatic cylinder: polytropic chambers on transmission-line ports, viscous and Coulomb friction, end stops",
+        "Double-acting pneumatic cylinder: chambers with an energy equation (or polytropic) on transmission-line ports, viscous and Coulomb friction, end stops",
         env!("CARGO_PKG_VERSION"),
         DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 2e-4 },
-        2,
+        3,
     );
 
     fn variables() -> &'static [Variable<Self>] {
@@ -192,10 +221,11 @@ impl StaticModel for CylinderFmu {
     fn check_state(&self) -> Result<(), String> {
         if let Some(c) = &self.cylinder {
             let travel = -STOP_YIELD..=c.params.stroke + STOP_YIELD;
-            if !(c.p_a > 0.0 && c.p_b > 0.0 && travel.contains(&c.x) && c.v.is_finite()) {
+            let positive = [c.p_a, c.p_b, c.m_a, c.m_b, c.t_a, c.t_b].iter().all(|&q| q > 0.0);
+            if !(positive && travel.contains(&c.x) && c.v.is_finite()) {
                 return Err(format!(
-                    "the cylinder's state is not physical: p_a = {} Pa, p_b = {} Pa, x = {} m, v = {} m/s",
-                    c.p_a, c.p_b, c.x, c.v
+                    "the cylinder's state is not physical: p = {}, {} Pa, m = {:e}, {:e} kg, T = {}, {} K, x = {} m, v = {} m/s",
+                    c.p_a, c.p_b, c.m_a, c.m_b, c.t_a, c.t_b, c.x, c.v
                 ));
             }
         }

@@ -1,13 +1,26 @@
 //! A double-acting pneumatic cylinder (DESIGN §3.3, Richer & Hurmuzlu
-//! 2000). Plain physics, usable without FMI; [`fmu`] wraps it.
+//! 2000, with an energy equation). Plain physics, usable without FMI;
+//! [`fmu`] wraps it.
 //!
 //! Each chamber sits at a transmission-line port, so its pressure is the
-//! port pressure and its inflow is (c − p)/Zc. Over a sub-step with c held,
-//! that exchange is integrated exactly, p → c + (p − c)·exp(−α·R·T·dt/(V·Zc)),
-//! which is stable for any Zc > 0, from 1 (a near-ideal source) to 1e14
-//! (closed). Volume changes compress each chamber exactly along p·V^α. The
-//! piston takes a linearly implicit step, so the stiff Coulomb friction
-//! (F_c/v_s = 5000 N·s/m) and the end stops need no tiny steps.
+//! port pressure and its inflow is (c − p)/Zc. Two chamber models:
+//!
+//! - **Energy equation** (the default): each chamber carries its air mass m
+//!   and its internal energy U = m·c_v·T. Per sub-step: the volume change
+//!   compresses the gas isentropically (p·V^κ constant, work p·dV); wall
+//!   heat h·A_wall·(T_wall − T) relaxes T exactly at fixed volume; the port
+//!   exchange, with the source temperature held (the supply side's T for
+//!   inflow, the chamber's for outflow), makes p linear in the flow, so it
+//!   is integrated exactly, p → c + (p − c)·exp(−κ·R·T_src·dt/(V·Zc)), and
+//!   the mass and enthalpy it moves are booked from that same solution.
+//!   Mass and energy balance hold to round-off ([`Balance`]).
+//! - **Polytropic** (Richer & Hurmuzlu): constant temperature, charging
+//!   along α_in and discharging along α_out, compression along α.
+//!
+//! Either exchange is stable for any Zc > 0, from 1 (a near-ideal source)
+//! to 1e14 (closed). The piston takes a linearly implicit step, so the stiff
+//! Coulomb friction (F_c/v_s = 5000 N·s/m) and the end stops need no tiny
+//! steps.
 
 pub mod fmu;
 
@@ -19,6 +32,26 @@ pub const P_FLOOR: f64 = 1_000.0;
 pub const MAX_SUBSTEP: f64 = 5e-5;
 /// A backing hard stop: the end-stop spring may yield this far, no further [m].
 pub const STOP_YIELD: f64 = 1e-3;
+
+/// How the chambers' air is modelled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ThermalModel {
+    /// Richer & Hurmuzlu: constant temperature, polytropic exponents.
+    Polytropic,
+    /// Mass and temperature states, the energy equation with wall heat.
+    Energy,
+}
+
+impl ThermalModel {
+    /// The FMU's `thermal_model`: 0 polytropic, 1 energy equation.
+    pub fn from_index(k: i32) -> ThermalModel {
+        if k == 0 {
+            ThermalModel::Polytropic
+        } else {
+            ThermalModel::Energy
+        }
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CylinderParams {
@@ -44,6 +77,10 @@ pub struct CylinderParams {
     /// ≤ 0: from the force balance at x0.
     pub p_a0: f64,
     pub p_b0: f64,
+    pub thermal_model: ThermalModel,
+    /// Wall heat-transfer coefficient [W/(m²·K)]; 0 is adiabatic.
+    pub h_wall: f64,
+    pub t_wall: f64,
 }
 
 impl Default for CylinderParams {
@@ -74,6 +111,9 @@ impl CylinderParams {
         x0: 0.05,
         p_a0: 0.0,
         p_b0: 401_325.0,
+        thermal_model: ThermalModel::Energy,
+        h_wall: 30.0,
+        t_wall: air::T_DEFAULT,
     };
 
     pub fn area_a(&self) -> f64 {
@@ -103,6 +143,19 @@ impl CylinderParams {
         } else {
             (self.p_b0 * self.area_b() + self.p_atm * self.area_rod() + f_load) / self.area_a()
         }
+    }
+
+    /// Wall area of chamber A at x: piston and cap faces, and the barrel over
+    /// the stroke and the dead volume (as extra length of the bore) [m²].
+    pub fn wall_area_a(&self, x: f64) -> f64 {
+        let x = x.clamp(0.0, self.stroke);
+        2.0 * self.area_a() + std::f64::consts::PI * self.bore * (x + self.v_dead_a / self.area_a())
+    }
+
+    /// Wall area of chamber B at x: the annular faces, barrel and rod [m²].
+    pub fn wall_area_b(&self, x: f64) -> f64 {
+        let x = x.clamp(0.0, self.stroke);
+        2.0 * self.area_b() + std::f64::consts::PI * (self.bore + self.rod) * (self.stroke - x + self.v_dead_b / self.area_b())
     }
 
     /// Friction force and its slope: b·v + F_c·tanh(v/v_s). No Stribeck term.
@@ -156,6 +209,23 @@ pub struct Energy {
     pub stop_work: f64,
 }
 
+/// What crossed each chamber's boundary since the start, booked by the
+/// scheme itself (energy model), so that balances close to round-off:
+/// m − m0 = mass_in, U − U0 = enthalpy_in − work + heat.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Balance {
+    /// Net mass in through the port [kg].
+    pub mass_in: [f64; 2],
+    /// Net enthalpy in through the port [J].
+    pub enthalpy_in: [f64; 2],
+    /// Work the gas did on the piston, ∫p·dV [J].
+    pub work: [f64; 2],
+    /// Heat from the wall [J].
+    pub heat: [f64; 2],
+    /// Mass the pressure floor added [kg] (0 unless a port drains a chamber).
+    pub floor: [f64; 2],
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Cylinder {
     pub params: CylinderParams,
@@ -163,7 +233,14 @@ pub struct Cylinder {
     pub v: f64,
     pub p_a: f64,
     pub p_b: f64,
+    /// Chamber temperatures [K] (the parameter T with the polytropic model).
+    pub t_a: f64,
+    pub t_b: f64,
+    /// Chamber air masses [kg].
+    pub m_a: f64,
+    pub m_b: f64,
     pub energy: Energy,
+    pub balance: Balance,
     /// The ports used in the last step, for the reported flows.
     ports: [Port; 2],
 }
@@ -171,15 +248,28 @@ pub struct Cylinder {
 impl Cylinder {
     /// At rest at x0, balanced against the start load when p_a0 ≤ 0.
     pub fn new(params: CylinderParams, f_load: f64) -> Self {
+        let (p_a, p_b) = (params.initial_p_a(f_load), params.p_b0);
+        let rt = air::R * params.temperature;
         Cylinder {
             params,
             x: params.x0,
             v: 0.0,
-            p_a: params.initial_p_a(f_load),
-            p_b: params.p_b0,
+            p_a,
+            p_b,
+            t_a: params.temperature,
+            t_b: params.temperature,
+            m_a: p_a * params.volume_a(params.x0) / rt,
+            m_b: p_b * params.volume_b(params.x0) / rt,
             energy: Energy::default(),
+            balance: Balance::default(),
             ports: [Port::CLOSED; 2],
         }
+    }
+
+    /// The chambers' internal energy m·c_v·T [J].
+    pub fn internal_energy(&self) -> [f64; 2] {
+        let cv = air::R / (air::KAPPA - 1.0);
+        [self.m_a * cv * self.t_a, self.m_b * cv * self.t_b]
     }
 
     pub fn f_pneumatic(&self) -> f64 {
@@ -238,11 +328,20 @@ impl Cylinder {
         self.energy.friction_loss += (friction + friction_slope * dv) * v_mid * dt;
         self.energy.stop_work += (stop + stop_dv * dv + stop_dx * dt * v_new) * v_mid * dt;
 
-        // 2. Polytropic compression by the volume change.
-        self.p_a = (self.p_a * (p.volume_a(self.x) / p.volume_a(x_new)).powf(p.alpha)).max(P_FLOOR);
-        self.p_b = (self.p_b * (p.volume_b(self.x) / p.volume_b(x_new)).powf(p.alpha)).max(P_FLOOR);
+        let x_old = self.x;
         self.x = x_new;
         self.v = v_new;
+        match p.thermal_model {
+            ThermalModel::Polytropic => self.chambers_polytropic(x_old, dt, rt),
+            ThermalModel::Energy => self.chambers_energy(x_old, dt),
+        }
+    }
+
+    fn chambers_polytropic(&mut self, x_old: f64, dt: f64, rt: f64) {
+        let p = self.params;
+        // 2. Polytropic compression by the volume change.
+        self.p_a = (self.p_a * (p.volume_a(x_old) / p.volume_a(self.x)).powf(p.alpha)).max(P_FLOOR);
+        self.p_b = (self.p_b * (p.volume_b(x_old) / p.volume_b(self.x)).powf(p.alpha)).max(P_FLOOR);
         // 3. Exchange through the ports, exactly, at the new volumes; last, so
         //    that the reported pressure is the port's.
         let exchange = |pressure: f64, port: Port, volume: f64| {
@@ -255,5 +354,95 @@ impl Cylinder {
         };
         self.p_a = exchange(self.p_a, self.ports[0], p.volume_a(self.x));
         self.p_b = exchange(self.p_b, self.ports[1], p.volume_b(self.x));
+        self.t_a = p.temperature;
+        self.t_b = p.temperature;
+        self.m_a = self.p_a * p.volume_a(self.x) / rt;
+        self.m_b = self.p_b * p.volume_b(self.x) / rt;
+    }
+
+    fn chambers_energy(&mut self, x_old: f64, dt: f64) {
+        let p = self.params;
+        let volumes = [
+            (p.volume_a(x_old), p.volume_a(self.x), p.wall_area_a(self.x)),
+            (p.volume_b(x_old), p.volume_b(self.x), p.wall_area_b(self.x)),
+        ];
+        for (k, (v0, v1, wall)) in volumes.into_iter().enumerate() {
+            let (pressure, mass, temperature) =
+                if k == 0 { (self.p_a, self.m_a, self.t_a) } else { (self.p_b, self.m_b, self.t_b) };
+            let chamber = Chamber { p: pressure, m: mass, t: temperature };
+            let chamber = chamber.step(&p, v0, v1, wall, self.ports[k], dt, &mut self.balance, k);
+            if k == 0 {
+                (self.p_a, self.m_a, self.t_a) = (chamber.p, chamber.m, chamber.t);
+            } else {
+                (self.p_b, self.m_b, self.t_b) = (chamber.p, chamber.m, chamber.t);
+            }
+        }
+    }
+}
+
+/// One chamber of the energy model: pressure, mass and temperature, kept
+/// consistent (p·V = m·R·T) after every part of a sub-step.
+#[derive(Debug, Clone, Copy)]
+struct Chamber {
+    p: f64,
+    m: f64,
+    t: f64,
+}
+
+impl Chamber {
+    /// Compression from V0 to V1, wall heat at V1, then the port exchange;
+    /// what crosses the boundary is booked in `balance[k]`.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        self,
+        params: &CylinderParams,
+        v0: f64,
+        v1: f64,
+        wall: f64,
+        port: Port,
+        dt: f64,
+        balance: &mut Balance,
+        k: usize,
+    ) -> Chamber {
+        let kappa = air::KAPPA;
+        let r = air::R;
+        let cv = r / (kappa - 1.0);
+        let Chamber { mut p, m, mut t } = self;
+        // Isentropic compression: p·V^κ constant; the gas does (p0·V0 − p1·V1)/(κ − 1) of work.
+        if v1 != v0 {
+            let p1 = p * (v0 / v1).powf(kappa);
+            balance.work[k] += (p * v0 - p1 * v1) / (kappa - 1.0);
+            p = p1;
+            t = p * v1 / (m * r);
+        }
+        // Wall heat at fixed volume, exactly: T → T_wall + (T − T_wall)·exp(−h·A·dt/(m·c_v)).
+        if params.h_wall > 0.0 {
+            let t1 = params.t_wall + (t - params.t_wall) * (-params.h_wall * wall * dt / (m * cv)).exp();
+            balance.heat[k] += m * cv * (t1 - t);
+            t = t1;
+            p = m * r * t / v1;
+        }
+        let mut m = m;
+        if port.zc > 0.0 {
+            // With the source temperature held, dp/dt = κ·R·T_src·(c − p)/(V·Zc): exact.
+            let t_source = if port.c > p { params.temperature } else { t };
+            let rate = kappa * r * t_source / (v1 * port.zc);
+            let dp = (port.c - p) * -(-rate * dt).exp_m1();
+            let dm = v1 * dp / (kappa * r * t_source);
+            let u = m * cv * t + cv * kappa * t_source * dm;
+            balance.mass_in[k] += dm;
+            balance.enthalpy_in[k] += cv * kappa * t_source * dm;
+            m += dm;
+            p += dp;
+            t = u / (m * cv);
+        }
+        if p < P_FLOOR {
+            // A port that drains the chamber below the floor: refill at the chamber's temperature, booked.
+            let added = (P_FLOOR - p) * v1 / (r * t);
+            balance.floor[k] += added;
+            m += added;
+            p = P_FLOOR;
+        }
+        Chamber { p, m, t }
     }
 }

@@ -1,7 +1,8 @@
 //! The plant's pneumatic poles (ω_p, ζ_p), which PZ cancels (DESIGN §3.4).
 //!
 //! - [`lumped_poles`]: the air-spring formula at mid-stroke,
-//!   ω_p² = (α/M)·(p_A·A_A²/V_A + p_B·A_B²/V_B), V including the tube, and
+//!   ω_p² = (n/M)·(p_A·A_A²/V_A + p_B·A_B²/V_B), V including the tube, n = κ
+//!   with the energy equation and α with the polytropic model, and
 //!   ζ_p = b/(2·sqrt(k_air·M)) from viscous friction alone.
 //! - [`fitted_poles`]: a second-order fit to the simulated linear response
 //!   of the cylinder on its distributed tubes, valves closed. The piston is
@@ -14,7 +15,7 @@
 use nalgebra::{Complex, Matrix2, Matrix3, Vector2, Vector3};
 use std::f64::consts::PI;
 
-use cylinder::{Cylinder, CylinderParams, Port};
+use cylinder::{Cylinder, CylinderParams, Port, ThermalModel};
 use tube::{End, Tube, TubeParams};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,7 +32,13 @@ pub fn lumped_poles(cyl: &CylinderParams, tube_volume: f64) -> PlantPoles {
     let p_b = cyl.p_b0;
     let p_a = (p_b * cyl.area_b() + cyl.p_atm * cyl.area_rod()) / cyl.area_a();
     let (v_a, v_b) = (cyl.volume_a(x) + tube_volume, cyl.volume_b(x) + tube_volume);
-    let k_air = cyl.alpha * (p_a * cyl.area_a().powi(2) / v_a + p_b * cyl.area_b().powi(2) / v_b);
+    // The pneumatic mode is far faster than the wall's thermal time constant:
+    // adiabatic (κ) with the energy equation, α with the polytropic model.
+    let n = match cyl.thermal_model {
+        ThermalModel::Energy => air::KAPPA,
+        ThermalModel::Polytropic => cyl.alpha,
+    };
+    let k_air = n * (p_a * cyl.area_a().powi(2) / v_a + p_b * cyl.area_b().powi(2) / v_b);
     PlantPoles { omega: (k_air / cyl.mass).sqrt(), zeta: cyl.b_viscous / (2.0 * (k_air * cyl.mass).sqrt()) }
 }
 

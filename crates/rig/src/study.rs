@@ -44,8 +44,9 @@ pub struct Measures {
     pub eta_cylinder: f64,
     pub eta_system: f64,
     /// Air that flowed into the chambers less the rise of their content
-    /// p·V/(R·T): not zero, because charging (α_in) and discharging (α_out)
-    /// follow different polytropes at constant temperature (DESIGN §3.3) [kg].
+    /// (the cylinder's m_a + m_b): about zero with the energy equation; with
+    /// the polytropic model not, because charging (α_in) and discharging
+    /// (α_out) follow different polytropes at constant temperature [kg].
     pub chamber_residual: f64,
     /// Trace for the plots: (t, r, x) every millisecond.
     pub trace: Vec<(f64, f64, f64)>,
@@ -67,11 +68,10 @@ struct ThesisMetric {
 }
 
 impl ThesisMetric {
-    /// The chambers' air content p·V/(R·T) at a point, with the rig's geometry.
+    /// The chambers' air content at a point: the cylinder's own masses.
     fn content(&self, row: &[f64]) -> f64 {
-        let [.., x, pa, pb] = self.columns;
-        let geometry = cylinder::CylinderParams::DEFAULT;
-        (row[pa] * geometry.volume_a(row[x]) + row[pb] * geometry.volume_b(row[x])) / (R * T)
+        let [.., ma, mb] = self.columns;
+        row[ma] + row[mb]
     }
 }
 
@@ -87,8 +87,8 @@ impl Metric for ThesisMetric {
             "cylinder.mdot_b",
             "cylinder.x",
             "cylinder.x",
-            "cylinder.p_a",
-            "cylinder.p_b",
+            "cylinder.m_a",
+            "cylinder.m_b",
         ];
         for (slot, name) in self.columns.iter_mut().zip(names) {
             *slot = find(columns, name)?;
@@ -359,8 +359,8 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(Variant, &str, f
         "Equal gain Kp = {kp} A/m for P, PD and PZ; sine of 20 mm about 50 mm; one period to settle, three measured; \
          communication step {} ms, Jacobi. Efficiencies: cylinder = W / Σ R·T·ṁ_in⁺, system = W / exergy drawn; \
          W counts positive mechanical power only. The chamber residual is the air that flowed into the chambers \
-         less the rise of their content p·V/(R·T): not zero because charging (α_in = 1.4) and discharging \
-         (α_out = 1.0) follow different polytropes at constant temperature (DESIGN §3.3).\n",
+         (the rectangle rule on the reported port flows) less the rise of their content m_a + m_b: about zero with \
+         the cylinder's energy equation (DESIGN §3.3), the default.\n",
         STEP * 1e3
     );
     let _ = writeln!(

@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 
 #[test]
 fn lumped_poles_match_a_hand_calculation() {
-    let c = cylinder::CylinderParams::DEFAULT;
+    let c = cylinder::CylinderParams { thermal_model: cylinder::ThermalModel::Polytropic, ..cylinder::CylinderParams::DEFAULT };
     let tube_volume = std::f64::consts::PI * 0.002f64.powi(2) * 0.55;
     // By hand: A_A = π·0.0125² = 4.9087e-4 m², A_B = A_A − π·0.005² = 4.1233e-4 m²;
     // mid-stroke V_A = 5e-6 + A_A·0.05 + V_t, V_B = 5e-6 + A_B·0.05 + V_t;
@@ -25,6 +25,9 @@ fn lumped_poles_match_a_hand_calculation() {
     assert!((poles.omega / (2.0 * PI) - 16.4).abs() < 0.5);
     let long = lumped_poles(&c, tube_volume * 3.0 / 0.55);
     assert!((long.omega / (2.0 * PI) - 12.0).abs() < 0.5);
+    // With the energy equation the mode is adiabatic: κ instead of α.
+    let adiabatic = lumped_poles(&cylinder::CylinderParams::DEFAULT, tube_volume);
+    assert!((adiabatic.omega / poles.omega - (1.4f64 / 1.2).sqrt()).abs() < 1e-9);
 }
 
 #[test]

@@ -58,7 +58,10 @@ fn position_error_falls_with_the_step_and_is_below_a_tenth_of_a_millimetre_at_th
         let began = std::time::Instant::now();
         let reference = rig::reference(&p, stop, 1e-5, 5e-5);
         let reference_wall = began.elapsed().as_secs_f64();
-        println!("{length} m tubes, 1 Hz, PZ at Kp = {} A/m; reference (δ = 10 µs) {reference_wall:.2} s wall", controller::ControllerParams::DEFAULT.kp);
+        println!(
+            "{length} m tubes, 1 Hz, PZ at Kp = {} A/m; reference (δ = 10 µs) {reference_wall:.2} s wall",
+            controller::ControllerParams::DEFAULT.kp
+        );
         println!("| step [ms] | max |x − x_ref| [mm] | RMS [mm] | wall [s] |");
         let mut at_default = f64::NAN;
         let mut previous = f64::INFINITY;
