@@ -9,7 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from fmpy import simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.ssp.simulation import simulate_ssp
 
 from conftest import REPO, fmu_path, ssp_path
@@ -310,7 +310,9 @@ def rig(*args):
 def test_the_thesis_study_writes_its_report(tmp_path):
     out = tmp_path / "thesis"
     result = rig("study", "thesis", "--out", out, "--systems", REPO / "fmu", "--jobs", 2)
-    assert "18 cases" in result.stdout
+    # The scan picks the controller FMU's default Kp as the equal gain.
+    kp = [v.start for v in read_model_description(str(fmu_path("controller"))).modelVariables if v.name == "Kp"][0]
+    assert f"18 cases at the equal gain {float(kp):g} A/m" in result.stdout, result.stdout
     # Runs in parallel give what one at a time gives.
     serial = tmp_path / "serial"
     rig("study", "thesis", "--out", serial, "--systems", REPO / "fmu", "--jobs", 1)

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="controller" guid="{fec6865a-7a3e-5dbf-b2ae-be9f10fad3f1}" description="Sampled position controller of the pneumatic rig: P, PD or pole/zero cancellation, with valve dead-band compensation" version="0.1.0" generationTool="fmi2-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="controller" guid="{3bb81968-e24a-5b7e-87b3-90da8d6064aa}" description="Sampled position controller of the pneumatic rig: P, PD or pole/zero cancellation, with valve dead-band compensation" version="0.1.0" generationTool="fmi2-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="controller" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -65,7 +65,7 @@
       <Integer min="0" max="2" start="2"/>
     </ScalarVariable>
     <ScalarVariable name="Kp" valueReference="9" description="Proportional gain; also PZ&apos;s DC gain" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="A/m" min="0" start="7.5"/>
+      <Real unit="A/m" min="0" start="6"/>
     </ScalarVariable>
     <ScalarVariable name="Kd" valueReference="10" description="Derivative gain of PD, on (dr/dt - v)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="A.s/m" min="0" start="0.05"/>

@@ -142,9 +142,10 @@ impl ControllerParams {
     /// tracking DESIGN's 1 Hz sine.
     pub const DEFAULT: ControllerParams = ControllerParams {
         mode: Mode::PZ,
-        // The documented equal gain [A/m]: just below P's stability limit on
-        // the 3.0 m rig (between 7.5 and 8 A/m in the gain scan of docs/components.md).
-        kp: 7.5,
+        // The documented equal gain [A/m]: the largest scanned gain at which P
+        // holds on both tubes under the energy equation (P limit-cycles at 7
+        // A/m on the 3.0 m rig; `rig study thesis` scans, a test keeps this).
+        kp: 6.0,
         // PD's derivative gain [A·s/m]: keeps PD stable wherever P is, across
         // the thesis matrix at the equal gain, with margin (scan in docs/components.md).
         kd: 0.05,

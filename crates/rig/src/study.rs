@@ -12,7 +12,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use air::{P_ATM, P_SUPPLY, R, T_DEFAULT as T};
-use controller::ControllerParams;
 use master::observer::{find, Column, Ended, Flow, Metric, Metrics};
 use master::run::{Run, Settings};
 use master::system::System;
@@ -25,108 +24,221 @@ const RHO_ANR: f64 = P_ATM / (R * T);
 pub const FREQUENCIES: [f64; 3] = [0.5, 1.0, 2.5];
 pub const CONTROLLERS: [(&str, i32); 3] = [("P", 0), ("PD", 1), ("PZ", 2)];
 
-/// What one case measured, over the three periods after the first.
+/// Settling: at least this long, and until the period-mean chamber
+/// pressures change by less than [`SETTLED_CHANGE`] from one period to the
+/// next; at most [`SETTLE_LIMIT`], after which the case is flagged (DESIGN §6).
+pub const SETTLE_AT_LEAST: f64 = 3.0;
+pub const SETTLED_CHANGE: f64 = 0.005;
+pub const SETTLE_LIMIT: f64 = 20.0;
+/// Whole periods measured once settled.
+pub const MEASURED_PERIODS: f64 = 3.0;
+/// Harmonics of the command kept for the harmonic work and the limit-cycle test.
+const HARMONICS: usize = 3;
+/// A case is a limit cycle when the position's RMS content above 3× the
+/// command frequency exceeds this [m].
+pub const LIMIT_CYCLE_RMS: f64 = 1e-3;
+
+/// What one case measured, over three whole periods once settled.
 #[derive(Debug, Clone)]
 pub struct Measures {
     pub variant: Variant,
+    /// The tubes' length [m].
+    pub length: f64,
     pub controller: &'static str,
     pub frequency: f64,
+    pub kp: f64,
+    /// When the measured window began [s].
+    pub settled_at: f64,
+    /// Settling reached SETTLE_LIMIT without meeting its test.
+    pub unsettled: bool,
     pub e_rms: f64,
     pub e_max: f64,
     /// Phase lag of x's fundamental behind r's [deg].
     pub phase_lag: f64,
+    /// RMS of the position's content above 3× the command frequency [m].
+    pub high_frequency_rms: f64,
     pub air_kg: f64,
     pub air_nl: f64,
     pub exergy: f64,
+    /// Positive mechanical work ∫max(F·v, 0) dt [J].
     pub work: f64,
+    /// The same with F and v reduced to their first three harmonics [J].
+    pub harmonic_work: f64,
     /// Fluid energy into the chambers, Σ R·T·ṁ_in⁺ [J].
     pub fluid_in: f64,
     pub eta_cylinder: f64,
     pub eta_system: f64,
+    pub eta_cylinder_harmonic: f64,
+    pub eta_system_harmonic: f64,
     /// Air that flowed into the chambers less the rise of their content
     /// (the cylinder's m_a + m_b): about zero with the energy equation; with
     /// the polytropic model not, because charging (α_in) and discharging
     /// (α_out) follow different polytropes at constant temperature [kg].
     pub chamber_residual: f64,
-    /// Trace for the plots: (t, r, x) every millisecond.
+    /// Trace for the plots: (t, r, x) every millisecond over the whole run.
     pub trace: Vec<(f64, f64, f64)>,
 }
 
-/// DESIGN §6's measures, integrated over the communication points after
-/// the first period.
+/// The columns the measures read, in this order.
+const COLUMNS: [&str; 12] = [
+    "controller.x_ref",
+    "cylinder.x",
+    "cylinder.v",
+    "cylinder.F_pneumatic",
+    "valve_ext.mdot_supply",
+    "valve_ret.mdot_supply",
+    "cylinder.mdot_a",
+    "cylinder.mdot_b",
+    "cylinder.p_a",
+    "cylinder.p_b",
+    "cylinder.m_a",
+    "cylinder.m_b",
+];
+
+/// DESIGN §6's measures as a metric: it settles, measures three periods,
+/// then ends the run.
 struct ThesisMetric {
-    frequency: f64,
     period: f64,
-    columns: [usize; 11],
+    columns: [usize; 12],
     m: Measures,
-    sums: [f64; 5],
-    n: usize,
-    content_start: Option<f64>,
+    /// Settling: the current period's pressure sums and count, its index, and
+    /// the last period's means.
+    period_sums: [f64; 2],
+    period_count: usize,
+    period_index: i64,
+    last_means: Option<[f64; 2]>,
+    /// The measured window [start, end), once settled.
+    window: Option<(f64, f64)>,
+    /// Samples in the window: (t, r, x, F, v).
+    samples: Vec<[f64; 5]>,
+    content_start: f64,
     content_end: f64,
     chamber_inflow: f64,
     calls: usize,
 }
 
 impl ThesisMetric {
+    fn new(variant: Variant, length: f64, controller: &'static str, frequency: f64, kp: f64) -> Self {
+        ThesisMetric {
+            period: 1.0 / frequency,
+            columns: [0; 12],
+            m: Measures {
+                variant,
+                length,
+                controller,
+                frequency,
+                kp,
+                settled_at: 0.0,
+                unsettled: false,
+                e_rms: 0.0,
+                e_max: 0.0,
+                phase_lag: 0.0,
+                high_frequency_rms: 0.0,
+                air_kg: 0.0,
+                air_nl: 0.0,
+                exergy: 0.0,
+                work: 0.0,
+                harmonic_work: 0.0,
+                fluid_in: 0.0,
+                eta_cylinder: 0.0,
+                eta_system: 0.0,
+                eta_cylinder_harmonic: 0.0,
+                eta_system_harmonic: 0.0,
+                chamber_residual: 0.0,
+                trace: Vec::new(),
+            },
+            period_sums: [0.0; 2],
+            period_count: 0,
+            period_index: 0,
+            last_means: None,
+            window: None,
+            samples: Vec::new(),
+            content_start: 0.0,
+            content_end: 0.0,
+            chamber_inflow: 0.0,
+            calls: 0,
+        }
+    }
+
+    /// Settling, one point at a time: opens the window when settled.
+    fn settle(&mut self, t: f64, row: &[f64]) {
+        let index = (t / self.period + 1e-9).floor() as i64;
+        if index != self.period_index && self.period_count > 0 {
+            let means = [self.period_sums[0] / self.period_count as f64, self.period_sums[1] / self.period_count as f64];
+            let settled =
+                self.last_means.is_some_and(|last| (0..2).all(|k| ((means[k] - last[k]) / last[k]).abs() < SETTLED_CHANGE))
+                    && t >= SETTLE_AT_LEAST - 1e-9;
+            let limit = t >= SETTLE_LIMIT - 1e-9;
+            if settled || limit {
+                self.m.unsettled = !settled;
+                self.m.settled_at = t;
+                self.window = Some((t, t + MEASURED_PERIODS * self.period));
+                self.content_start = self.content(row);
+            }
+            self.last_means = Some(means);
+            self.period_sums = [0.0; 2];
+            self.period_count = 0;
+        }
+        self.period_index = index;
+        let [.., pa, pb, _, _] = self.columns;
+        self.period_sums[0] += row[pa];
+        self.period_sums[1] += row[pb];
+        self.period_count += 1;
+    }
+
     /// The chambers' air content at a point: the cylinder's own masses.
     fn content(&self, row: &[f64]) -> f64 {
         let [.., ma, mb] = self.columns;
         row[ma] + row[mb]
     }
+
+    fn measure(&mut self, t: f64, row: &[f64]) {
+        let [r_c, x_c, v_c, f_c, se_c, sr_c, ma_c, mb_c, ..] = self.columns;
+        let m = &mut self.m;
+        // Over whole periods: the rectangle rule on the step's end values.
+        let e = row[r_c] - row[x_c];
+        m.e_max = m.e_max.max(e.abs());
+        let supply = row[se_c] + row[sr_c];
+        m.air_kg += supply * STEP;
+        m.exergy += supply * R * T * (P_SUPPLY / P_ATM).ln() * STEP;
+        m.work += (row[f_c] * row[v_c]).max(0.0) * STEP;
+        // Chamber inflow is the negative of the flow into the tubes.
+        m.fluid_in += R * T * ((-row[ma_c]).max(0.0) + (-row[mb_c]).max(0.0)) * STEP;
+        self.chamber_inflow += -(row[ma_c] + row[mb_c]) * STEP;
+        self.content_end = self.content(row);
+        self.samples.push([t, row[r_c], row[x_c], row[f_c], row[v_c]]);
+    }
 }
 
 impl Metric for ThesisMetric {
     fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
-        let names = [
-            "controller.x_ref",
-            "cylinder.v",
-            "cylinder.F_pneumatic",
-            "valve_ext.mdot_supply",
-            "valve_ret.mdot_supply",
-            "cylinder.mdot_a",
-            "cylinder.mdot_b",
-            "cylinder.x",
-            "cylinder.x",
-            "cylinder.m_a",
-            "cylinder.m_b",
-        ];
-        for (slot, name) in self.columns.iter_mut().zip(names) {
+        for (slot, name) in self.columns.iter_mut().zip(COLUMNS) {
             *slot = find(columns, name)?;
         }
         Ok(())
     }
 
     fn observe(&mut self, t: f64, row: &[f64]) -> Flow {
-        let [r_c, v_c, f_c, se_c, sr_c, ma_c, mb_c, x_c, ..] = self.columns;
-        let m = &mut self.m;
         if self.calls.is_multiple_of(5) {
-            m.trace.push((t, row[r_c], row[x_c]));
+            self.m.trace.push((t, row[self.columns[0]], row[self.columns[1]]));
         }
         self.calls += 1;
-        let w = 2.0 * PI * self.frequency;
-        if t > self.period + 1e-9 {
-            // Measures over whole periods: rectangle rule on the step's end values.
-            let e = row[r_c] - row[x_c];
-            let [se, xr, xi, rr, ri] = &mut self.sums;
-            *se += e * e;
-            self.n += 1;
-            m.e_max = m.e_max.max(e.abs());
-            *xr += (row[x_c]) * (w * t).cos();
-            *xi += (row[x_c]) * (w * t).sin();
-            *rr += row[r_c] * (w * t).cos();
-            *ri += row[r_c] * (w * t).sin();
-            let supply = row[se_c] + row[sr_c];
-            m.air_kg += supply * STEP;
-            m.exergy += supply * R * T * (P_SUPPLY / P_ATM).ln() * STEP;
-            m.work += (row[f_c] * row[v_c]).max(0.0) * STEP;
-            // Chamber inflow is the negative of the flow into the tubes.
-            m.fluid_in += R * T * ((-row[ma_c]).max(0.0) + (-row[mb_c]).max(0.0)) * STEP;
-            self.chamber_inflow += -(row[ma_c] + row[mb_c]) * STEP;
-            self.content_end = self.content(row);
-        } else {
-            self.content_start = Some(self.content(row));
+        match self.window {
+            None => {
+                self.settle(t, row);
+                Flow::Continue
+            }
+            Some((start, end)) => {
+                if t > start + 1e-9 {
+                    self.measure(t, row);
+                }
+                if t >= end - 1e-9 {
+                    Flow::Stop
+                } else {
+                    Flow::Continue
+                }
+            }
         }
-        Flow::Continue
     }
 
     fn results(&self) -> Vec<(String, f64)> {
@@ -135,81 +247,103 @@ impl Metric for ThesisMetric {
     }
 }
 
+/// The mean and the first `HARMONICS` harmonics of ω in `values` sampled at
+/// `times` over whole periods: [mean, (a_k, b_k)...] with value ≈ mean + Σ a_k·cos + b_k·sin.
+fn harmonics(times: &[f64], values: &[f64], w: f64) -> (f64, [(f64, f64); HARMONICS]) {
+    let n = values.len().max(1) as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let mut out = [(0.0, 0.0); HARMONICS];
+    for (k, (a, b)) in out.iter_mut().enumerate() {
+        let kw = (k + 1) as f64 * w;
+        for (&t, &v) in times.iter().zip(values) {
+            *a += 2.0 / n * (v - mean) * (kw * t).cos();
+            *b += 2.0 / n * (v - mean) * (kw * t).sin();
+        }
+    }
+    (mean, out)
+}
+
+fn synthesis(t: f64, w: f64, (mean, parts): &(f64, [(f64, f64); HARMONICS])) -> f64 {
+    mean + parts
+        .iter()
+        .enumerate()
+        .map(|(k, (a, b))| a * ((k + 1) as f64 * w * t).cos() + b * ((k + 1) as f64 * w * t).sin())
+        .sum::<f64>()
+}
+
 impl ThesisMetric {
     fn measures(&self) -> Measures {
         let mut m = self.m.clone();
-        let [se, xr, xi, rr, ri] = self.sums;
-        m.e_rms = (se / self.n.max(1) as f64).sqrt();
-        m.chamber_residual = self.chamber_inflow - (self.content_end - self.content_start.unwrap_or(self.content_end));
+        let w = 2.0 * PI * m.frequency;
+        let column = |k: usize| self.samples.iter().map(|s| s[k]).collect::<Vec<f64>>();
+        let (times, r, x, f, v) = (column(0), column(1), column(2), column(3), column(4));
+        let n = times.len().max(1) as f64;
+        m.e_rms = (r.iter().zip(&x).map(|(r, x)| (r - x) * (r - x)).sum::<f64>() / n).sqrt();
+        let (hr, hx, hf, hv) =
+            (harmonics(&times, &r, w), harmonics(&times, &x, w), harmonics(&times, &f, w), harmonics(&times, &v, w));
         // Phase of each fundamental; the lag is r's phase minus x's.
-        let lag = (ri.atan2(rr) - xi.atan2(xr)).to_degrees();
-        m.phase_lag = -((lag + 180.0).rem_euclid(360.0) - 180.0);
+        let lag = (hr.1[0].0.atan2(hr.1[0].1) - hx.1[0].0.atan2(hx.1[0].1)).to_degrees();
+        m.phase_lag = ((lag + 180.0).rem_euclid(360.0) - 180.0).abs();
+        m.high_frequency_rms = (times.iter().zip(&x).map(|(&t, &x)| (x - synthesis(t, w, &hx)).powi(2)).sum::<f64>() / n).sqrt();
+        m.harmonic_work = times.iter().map(|&t| (synthesis(t, w, &hf) * synthesis(t, w, &hv)).max(0.0) * STEP).sum();
+        m.chamber_residual = self.chamber_inflow - (self.content_end - self.content_start);
         m.air_nl = m.air_kg / RHO_ANR * 1000.0;
-        m.eta_cylinder = if m.fluid_in > 0.0 { m.work / m.fluid_in } else { 0.0 };
-        m.eta_system = if m.exergy > 0.0 { m.work / m.exergy } else { 0.0 };
+        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { 0.0 };
+        m.eta_cylinder = ratio(m.work, m.fluid_in);
+        m.eta_system = ratio(m.work, m.exergy);
+        m.eta_cylinder_harmonic = ratio(m.harmonic_work, m.fluid_in);
+        m.eta_system_harmonic = ratio(m.harmonic_work, m.exergy);
         m
     }
 }
 
-/// Runs one case on a loaded rig, just instantiated or reset.
-pub fn run_case(
-    system: &System,
-    variant: Variant,
-    controller: (&'static str, i32),
-    frequency: f64,
-    kp: f64,
-) -> Result<Measures, Error> {
-    let period = 1.0 / frequency;
+/// Runs one case on a loaded rig, just instantiated or reset: settles,
+/// measures three periods. `extra` sets further parameters (`component.variable`, value).
+pub fn run_case(system: &System, case: &Case) -> Result<Measures, Error> {
+    let period = 1.0 / case.frequency;
+    let mut parameters = vec![
+        ("controller.mode".to_string(), case.controller.1.to_string()),
+        ("controller.Kp".to_string(), case.kp.to_string()),
+        ("controller.ref_frequency".to_string(), case.frequency.to_string()),
+    ];
+    parameters.extend(case.extra.iter().cloned());
     let settings = Settings {
-        stop_time: Some(4.0 * period),
+        // Room for settling to its limit and the measured periods; the metric stops the run.
+        stop_time: Some(SETTLE_LIMIT + (MEASURED_PERIODS + 2.0) * period),
         step: Some(STEP),
-        parameters: vec![
-            ("controller.mode".into(), controller.1.to_string()),
-            ("controller.Kp".into(), kp.to_string()),
-            ("controller.ref_frequency".into(), frequency.to_string()),
-        ],
+        parameters,
         ..Default::default()
     };
     let run = Run::new(system, &settings)?;
-    let mut metric = ThesisMetric {
-        frequency,
-        period,
-        columns: [0; 11],
-        m: Measures {
-            variant,
-            controller: controller.0,
-            frequency,
-            e_rms: 0.0,
-            e_max: 0.0,
-            phase_lag: 0.0,
-            air_kg: 0.0,
-            air_nl: 0.0,
-            exergy: 0.0,
-            work: 0.0,
-            fluid_in: 0.0,
-            eta_cylinder: 0.0,
-            eta_system: 0.0,
-            chamber_residual: 0.0,
-            trace: Vec::new(),
-        },
-        sums: [0.0; 5],
-        n: 0,
-        content_start: None,
-        content_end: 0.0,
-        chamber_inflow: 0.0,
-        calls: 0,
-    };
+    let mut metric = ThesisMetric::new(case.variant, case.length, case.controller.0, case.frequency, case.kp);
     let report = run.execute(system, &mut [&mut Metrics(vec![&mut metric])])?;
     match report.ended {
-        Ended::Completed => Ok(metric.measures()),
-        Ended::Stopped { time } => Err(Error::new(format!("the run stopped early at {time}"))),
+        Ended::Stopped { .. } => Ok(metric.measures()),
+        Ended::Completed => Err(Error::new("the run ended before the measured periods did")),
         Ended::TerminatedBy { instance, time } => Err(Error::new(format!("{instance} ended the simulation early at {time}"))),
         Ended::Failed { time, error } => Err(Error::new(format!("at t = {time}: {error}"))),
     }
 }
 
-/// One run of a study: variant, controller, frequency [Hz] and gain [A/m].
-pub type Case = (Variant, (&'static str, i32), f64, f64);
+/// One run of a study.
+#[derive(Debug, Clone)]
+pub struct Case {
+    pub variant: Variant,
+    /// The tubes' length [m], for the tables.
+    pub length: f64,
+    pub controller: (&'static str, i32),
+    pub frequency: f64,
+    pub kp: f64,
+    /// Further parameters set for this case.
+    pub extra: Vec<(String, String)>,
+}
+
+impl Case {
+    /// A case on a variant as it is built.
+    pub fn on(variant: Variant, controller: (&'static str, i32), frequency: f64, kp: f64) -> Case {
+        Case { variant, length: variant.tube_length(), controller, frequency, kp, extra: vec![] }
+    }
+}
 
 /// Runs every case, `jobs` at a time, and gives the measures in the cases'
 /// order: the same for any `jobs`.
@@ -243,13 +377,14 @@ fn take_cases(
     let mut loaded: HashMap<&str, System> = HashMap::new();
     loop {
         let k = next.fetch_add(1, Ordering::Relaxed);
-        let Some(&(variant, controller, frequency, kp)) = cases.get(k) else { return };
+        let Some(case) = cases.get(k) else { return };
+        let variant = case.variant;
         let system = match loaded.remove(variant.name()) {
             Some(system) if system.reset().is_ok() => Ok(system),
             _ => System::load(&systems.join(format!("{}.ssp", variant.name())), false, 3),
         };
         let measured = system.and_then(|system| {
-            let measured = run_case(&system, variant, controller, frequency, kp);
+            let measured = run_case(&system, case);
             if measured.is_ok() {
                 loaded.insert(variant.name(), system);
             }
@@ -271,34 +406,50 @@ pub fn write_csv(path: &PathBuf, results: &[Measures]) -> Result<(), Error> {
         "tube_m",
         "controller",
         "frequency_hz",
+        "kp",
+        "settled_at_s",
+        "unsettled",
         "e_rms_m",
         "e_max_m",
         "phase_lag_deg",
+        "high_frequency_rms_m",
+        "limit_cycle",
         "air_kg",
         "air_nl",
         "exergy_j",
         "work_j",
+        "harmonic_work_j",
         "fluid_energy_in_j",
         "eta_cylinder",
         "eta_system",
+        "eta_cylinder_harmonic",
+        "eta_system_harmonic",
         "chamber_mass_residual_kg",
     ];
     w.write_record(header).map_err(|e| Error::new(e.to_string()))?;
     for m in results {
         let fields = [
-            m.variant.tube_length().to_string(),
+            m.length.to_string(),
             m.controller.to_string(),
             m.frequency.to_string(),
+            m.kp.to_string(),
+            format!("{:.4}", m.settled_at),
+            m.unsettled.to_string(),
             format!("{:e}", m.e_rms),
             format!("{:e}", m.e_max),
             format!("{:.3}", m.phase_lag),
+            format!("{:e}", m.high_frequency_rms),
+            limit_cycle(m).to_string(),
             format!("{:e}", m.air_kg),
             format!("{:.4}", m.air_nl),
             format!("{:.5}", m.exergy),
             format!("{:.5}", m.work),
+            format!("{:.5}", m.harmonic_work),
             format!("{:.5}", m.fluid_in),
             format!("{:.5}", m.eta_cylinder),
             format!("{:.5}", m.eta_system),
+            format!("{:.5}", m.eta_cylinder_harmonic),
+            format!("{:.5}", m.eta_system_harmonic),
             format!("{:e}", m.chamber_residual),
         ];
         w.write_record(&fields).map_err(|e| Error::new(e.to_string()))?;
@@ -326,22 +477,23 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
-/// A case whose peak error exceeds half the command's amplitude is in a limit cycle.
+/// DESIGN §6: the position's RMS content above 3× the command frequency exceeds 1 mm.
 pub fn limit_cycle(m: &Measures) -> bool {
-    m.e_max > 0.5 * ControllerParams::DEFAULT.ref_amplitude
+    m.high_frequency_rms > LIMIT_CYCLE_RMS
 }
 
 /// Gains scanned for each controller's own best stable gain.
-pub const GAINS: [f64; 7] = [5.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0];
+pub const GAINS: [f64; 10] = [4.0, 5.0, 6.0, 7.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0];
 
 /// For each tube and controller at 1 Hz: the gain with the lowest RMS error
 /// among the runs that do not limit-cycle, from the scan's cases and measures.
 pub fn best_gains(cases: &[Case], scan: Vec<Measures>) -> Vec<(Variant, &'static str, f64, Measures)> {
     let mut best: Vec<(Variant, &'static str, f64, Measures)> = Vec::new();
-    for (&(variant, controller, _, kp), m) in cases.iter().zip(scan) {
-        if limit_cycle(&m) {
+    for (case, m) in cases.iter().zip(scan) {
+        if limit_cycle(&m) || m.unsettled {
             continue;
         }
+        let (variant, controller, kp) = (case.variant, case.controller, case.kp);
         match best.iter_mut().find(|b| b.0 == variant && b.1 == controller.0) {
             Some(b) if m.e_rms < b.3.e_rms => *b = (variant, controller.0, kp, m),
             Some(_) => {}
@@ -356,34 +508,45 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(Variant, &str, f
     let _ = writeln!(s, "# The thesis matrix on the co-simulated rig\n");
     let _ = writeln!(
         s,
-        "Equal gain Kp = {kp} A/m for P, PD and PZ; sine of 20 mm about 50 mm; one period to settle, three measured; \
-         communication step {} ms, Jacobi. Efficiencies: cylinder = W / Σ R·T·ṁ_in⁺, system = W / exergy drawn; \
-         W counts positive mechanical power only. The chamber residual is the air that flowed into the chambers \
-         (the rectangle rule on the reported port flows) less the rise of their content m_a + m_b: about zero with \
-         the cylinder's energy equation (DESIGN §3.3), the default.\n",
-        STEP * 1e3
+        "Equal gain Kp = {kp} A/m for P, PD and PZ; sine of 20 mm about 50 mm; communication step {} ms, Jacobi. \
+         Each case settles for at least {SETTLE_AT_LEAST} s and until the period-mean chamber pressures change by \
+         less than {} % from one period to the next (at most {SETTLE_LIMIT} s: a case still unsettled then is \
+         marked *unsettled*), then three periods are measured (DESIGN §6). Efficiencies: cylinder = W / Σ R·T·ṁ_in⁺, \
+         system = W / exergy drawn; W counts positive mechanical power only, W₃ the same with force and velocity \
+         reduced to their first three harmonics of the command (so that ringing is not useful work). A limit cycle \
+         is a position with more than 1 mm RMS above 3× the command frequency. The chamber residual is the air \
+         that flowed into the chambers (the rectangle rule on the reported port flows) less the rise of their \
+         content m_a + m_b: about zero with the cylinder's energy equation (DESIGN §3.3), the default.\n",
+        STEP * 1e3,
+        SETTLED_CHANGE * 100.0
     );
     let _ = writeln!(
         s,
-        "| tube | controller | f [Hz] | e_rms [mm] | e_max [mm] | lag [deg] | air [NL] | exergy [J] | W [J] | η_cyl [%] | η_sys [%] | chamber residual [% of air] |"
+        "| tube | controller | f [Hz] | settled at [s] | e_rms [mm] | e_max [mm] | lag [deg] | above 3f [mm] | air [NL] | exergy [J] | W [J] | W₃ [J] | η_cyl [%] | η_cyl,3 [%] | η_sys [%] | η_sys,3 [%] | chamber residual [% of air] |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for m in results {
         let _ = writeln!(
             s,
-            "| {} m | {}{} | {} | {:.2} | {:.2} | {:.1} | {:.3} | {:.2} | {:.3} | {:.1} | {:.2} | {:.1} |",
-            m.variant.tube_length(),
+            "| {} m | {}{} | {} | {:.1}{} | {:.2} | {:.2} | {:.1} | {:.2} | {:.3} | {:.2} | {:.3} | {:.3} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} |",
+            m.length,
             m.controller,
             if limit_cycle(m) { " (limit cycle)" } else { "" },
             m.frequency,
+            m.settled_at,
+            if m.unsettled { " *unsettled*" } else { "" },
             m.e_rms * 1e3,
             m.e_max * 1e3,
             m.phase_lag,
+            m.high_frequency_rms * 1e3,
             m.air_nl,
             m.exergy,
             m.work,
+            m.harmonic_work,
             100.0 * m.eta_cylinder,
+            100.0 * m.eta_cylinder_harmonic,
             100.0 * m.eta_system,
+            100.0 * m.eta_system_harmonic,
             100.0 * m.chamber_residual / m.air_kg.abs().max(1e-30)
         );
     }
@@ -425,15 +588,20 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(Variant, &str, f
             );
             continue;
         }
-        let (vs_p, vs_pd) = (change(pz.eta_cylinder, p.eta_cylinder), change(pz.eta_cylinder, pd.eta_cylinder));
-        let _ = writeln!(
-            s,
-            "- **Cylinder efficiency at 2.5 Hz, {tube} m** (thesis: PZ about +36 % against P and +54 % against PD): \
-             PZ {vs_p:+.1} % ({:+.2} points) against P, {vs_pd:+.1} % ({:+.2} points) against PD. {}.",
-            100.0 * (pz.eta_cylinder - p.eta_cylinder),
-            100.0 * (pz.eta_cylinder - pd.eta_cylinder),
-            verdict(vs_p > 0.0 && vs_pd > 0.0)
-        );
+        for (label, eta) in [
+            ("positive work", (|m: &Measures| m.eta_cylinder) as fn(&Measures) -> f64),
+            ("work of the first three harmonics", |m: &Measures| m.eta_cylinder_harmonic),
+        ] {
+            let (vs_p, vs_pd) = (change(eta(pz), eta(p)), change(eta(pz), eta(pd)));
+            let _ = writeln!(
+                s,
+                "- **Cylinder efficiency at 2.5 Hz, {tube} m, from the {label}** (thesis: PZ about +36 % against P and \
+                 +54 % against PD): PZ {vs_p:+.1} % ({:+.2} points) against P, {vs_pd:+.1} % ({:+.2} points) against PD. {}.",
+                100.0 * (eta(pz) - eta(p)),
+                100.0 * (eta(pz) - eta(pd)),
+                verdict(vs_p > 0.0 && vs_pd > 0.0)
+            );
+        }
     }
     for f in FREQUENCIES {
         let (short, long) = (case(results, Variant::Short, "PZ", f), case(results, Variant::Long, "PZ", f));

@@ -35,9 +35,10 @@ enum Command {
         /// Folder with rig.ssp and rig-long.ssp.
         #[arg(long, default_value = "fmu")]
         systems: PathBuf,
-        /// The equal gain for P, PD and PZ [A/m]; default: the controller FMU's Kp.
-        #[arg(long, default_value_t = ControllerParams::DEFAULT.kp)]
-        kp: f64,
+        /// The equal gain for P, PD and PZ [A/m]; default: chosen by the gain
+        /// scan, the largest at which P holds on both tubes.
+        #[arg(long)]
+        kp: Option<f64>,
         /// Runs at a time; default: one per core. The results do not depend on it.
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
         jobs: Option<u32>,
@@ -70,9 +71,9 @@ fn main() -> ExitCode {
                 Err(format!("unknown study \"{study}\"; the studies are: thesis"))
             } else {
                 let jobs = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
-                rig::thesis::run(&systems, &out, kp, jobs).map_err(|e| e.to_string()).map(|results| {
+                rig::thesis::run(&systems, &out, kp, jobs).map_err(|e| e.to_string()).map(|(results, kp)| {
                     println!(
-                        "{} cases; wrote {}/summary.csv, summary.md, tracking.png, errors.png, efficiency.png",
+                        "{} cases at the equal gain {kp} A/m; wrote {}/summary.csv, summary.md, tracking.png, errors.png, efficiency.png",
                         results.len(),
                         out.display()
                     )
