@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="controller" guid="{3bb81968-e24a-5b7e-87b3-90da8d6064aa}" description="Sampled position controller of the pneumatic rig: P, PD or pole/zero cancellation, with valve dead-band compensation" version="0.1.0" generationTool="fmi2-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="controller" guid="{7f1e8c74-c9fb-56ac-9616-cfc7c8ed24f9}" description="Sampled position controller of the pneumatic rig: P, PD or pole/zero cancellation, with valve dead-band compensation" version="0.1.0" generationTool="fmi2-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="controller" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -71,10 +71,10 @@
       <Real unit="A.s/m" min="0" start="0.05"/>
     </ScalarVariable>
     <ScalarVariable name="omega_p" valueReference="11" description="Plant pole frequency PZ cancels (fitted, 0.55 m tubes)" causality="parameter" variability="fixed" initial="exact">
-      <Real unit="rad/s" start="111.5"/>
+      <Real unit="rad/s" start="135.7"/>
     </ScalarVariable>
     <ScalarVariable name="zeta_p" valueReference="12" description="Plant pole damping PZ cancels" causality="parameter" variability="fixed" initial="exact">
-      <Real min="0" start="0.1805"/>
+      <Real min="0" start="0.1472"/>
     </ScalarVariable>
     <ScalarVariable name="omega_d" valueReference="13" description="PZ&apos;s new pole frequency; &lt;= 0 means 3*omega_p" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad/s" start="0"/>

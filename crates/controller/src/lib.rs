@@ -149,11 +149,11 @@ impl ControllerParams {
         // PD's derivative gain [A·s/m]: keeps PD stable wherever P is, across
         // the thesis matrix at the equal gain, with margin (scan in docs/components.md).
         kd: 0.05,
-        // Poles fitted for the default rig with 0.55 m tubes (`rig::plant`;
-        // a test keeps these in step with the fit).
-        omega_p: 111.5,
-        zeta_p: 0.1805,
-        omega_d: 3.0 * 111.5,
+        // Poles tuned at the default rig's operating point with 0.55 m tubes
+        // (`rig tune`; a test keeps these in step with the tuning).
+        omega_p: 135.7,
+        zeta_p: 0.1472,
+        omega_d: 3.0 * 135.7,
         zeta_d: 0.7,
         i_center: 0.5,
         i_max: 1.0,

@@ -1,5 +1,6 @@
 //! The servo-pneumatic rig, in one place: its variants, connection table and
-//! SSD writer ([`variants`]), the PZ plant fit ([`plant`]), the monolithic
+//! SSD writer ([`variants`]), the PZ plant fit ([`plant`]) and its tuning at
+//! the operating point ([`tune`], [`tuned`]), the monolithic
 //! reference ([`reference`]), and the thesis study with its plots
 //! ([`study`], [`plots`], [`thesis`]), run on the general engine (the `master` crate),
 //! which knows nothing of the rig.
@@ -9,6 +10,8 @@ pub mod plots;
 pub mod reference;
 pub mod study;
 pub mod thesis;
+pub mod tune;
+pub mod tuned;
 pub mod variants;
 
 pub use reference::{reference, Rig, RigParams, State};

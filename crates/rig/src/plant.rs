@@ -25,12 +25,31 @@ pub struct PlantPoles {
     pub zeta: f64,
 }
 
+/// Where the plant is linearized: piston position and chamber pressures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingPoint {
+    pub x: f64,
+    pub p_a: f64,
+    pub p_b: f64,
+}
+
+impl OperatingPoint {
+    /// Mid-stroke at the start pressures: p_b0, and p_a from the force balance.
+    pub fn initial(cyl: &CylinderParams) -> Self {
+        let p_b = cyl.p_b0;
+        OperatingPoint { x: cyl.stroke / 2.0, p_a: (p_b * cyl.area_b() + cyl.p_atm * cyl.area_rod()) / cyl.area_a(), p_b }
+    }
+}
+
 /// The lumped air-spring poles at mid-stroke, with `tube_volume` added to
 /// each chamber.
 pub fn lumped_poles(cyl: &CylinderParams, tube_volume: f64) -> PlantPoles {
-    let x = cyl.stroke / 2.0;
-    let p_b = cyl.p_b0;
-    let p_a = (p_b * cyl.area_b() + cyl.p_atm * cyl.area_rod()) / cyl.area_a();
+    lumped_poles_at(cyl, tube_volume, OperatingPoint::initial(cyl))
+}
+
+/// The lumped air-spring poles at an operating point.
+pub fn lumped_poles_at(cyl: &CylinderParams, tube_volume: f64, op: OperatingPoint) -> PlantPoles {
+    let OperatingPoint { x, p_a, p_b } = op;
     let (v_a, v_b) = (cyl.volume_a(x) + tube_volume, cyl.volume_b(x) + tube_volume);
     // The pneumatic mode is far faster than the wall's thermal time constant:
     // adiabatic (κ) with the energy equation, α with the polytropic model.
@@ -66,12 +85,14 @@ pub fn fit_second_order(omegas: &[f64], response: &[Complex<f64>]) -> (PlantPole
 /// Simulation step of the identification runs [s].
 const H: f64 = 2e-4;
 
-/// X/F of the piston at `freq` [Hz] for a force pushing extension, with both
-/// valves closed, the tubes' valve ends closed, no Coulomb friction and the
-/// parts coupled as a Jacobi master with lag compensation would.
-pub fn rig_response(cyl: &CylinderParams, tube: &TubeParams, freq: f64) -> Complex<f64> {
-    let params = CylinderParams { f_coulomb: 0.0, x0: cyl.stroke / 2.0, ..*cyl };
+/// X/F of the piston at `freq` [Hz] for a force pushing extension about the
+/// operating point (held there by a constant load), with both valves
+/// closed, the tubes' valve ends closed, no Coulomb friction and the parts
+/// coupled as a Jacobi master with lag compensation would.
+pub fn rig_response(cyl: &CylinderParams, tube: &TubeParams, op: OperatingPoint, freq: f64) -> Complex<f64> {
+    let params = CylinderParams { f_coulomb: 0.0, x0: op.x, p_a0: op.p_a, p_b0: op.p_b, ..*cyl };
     let mut piston = Cylinder::new(params, 0.0);
+    let hold = piston.f_pneumatic();
     let mut tubes = [Tube::new(*tube, piston.p_a), Tube::new(*tube, piston.p_b)];
     let zc = tube.zc();
     let w = 2.0 * PI * freq;
@@ -89,7 +110,7 @@ pub fn rig_response(cyl: &CylinderParams, tube: &TubeParams, freq: f64) -> Compl
             let p = if side == 0 { piston.p_a } else { piston.p_b };
             tube.step(t, H, End::UNCONNECTED, End { p, mdot: flows[side] });
         }
-        piston.step(H, Port { c: waves[0], zc }, Port { c: waves[1], zc }, -force * (w * t).sin());
+        piston.step(H, Port { c: waves[0], zc }, Port { c: waves[1], zc }, hold - force * (w * t).sin());
         let t_end = t + H;
         if t_end > settle {
             let basis = Vector3::new((w * t_end).sin(), (w * t_end).cos(), 1.0);
@@ -102,29 +123,33 @@ pub fn rig_response(cyl: &CylinderParams, tube: &TubeParams, freq: f64) -> Compl
     Complex::new(x[0], x[1]) / force
 }
 
-/// (ω_p, ζ_p) fitted to the simulated response around its lowest resonance.
+/// (ω_p, ζ_p) fitted to the simulated response around its lowest
+/// resonance, at the start's operating point.
 pub fn fitted_poles(cyl: &CylinderParams, tube: &TubeParams) -> PlantPoles {
-    let guess = lumped_poles(cyl, tube.volume()).omega / (2.0 * PI);
+    fitted_poles_at(cyl, tube, OperatingPoint::initial(cyl))
+}
+
+/// (ω_p, ζ_p) fitted at an operating point.
+pub fn fitted_poles_at(cyl: &CylinderParams, tube: &TubeParams, op: OperatingPoint) -> PlantPoles {
+    let guess = lumped_poles_at(cyl, tube.volume(), op).omega / (2.0 * PI);
     let coarse: Vec<f64> = (0..16).map(|k| guess * (0.4 + 0.08 * k as f64)).collect();
     let peak = coarse
         .iter()
-        .map(|&f| (f, rig_response(cyl, tube, f).norm()))
+        .map(|&f| (f, rig_response(cyl, tube, op, f).norm()))
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(f, _)| f)
         .unwrap();
     let freqs: Vec<f64> = (0..9).map(|k| peak * (0.75 + 0.05 * k as f64)).collect();
-    let response: Vec<_> = freqs.iter().map(|&f| rig_response(cyl, tube, f)).collect();
+    let response: Vec<_> = freqs.iter().map(|&f| rig_response(cyl, tube, op, f)).collect();
     let omegas: Vec<f64> = freqs.iter().map(|f| 2.0 * PI * f).collect();
     fit_second_order(&omegas, &response).0
 }
 
-/// The PZ design for a rig: the fitted poles to four significant digits,
-/// which is what the fit can claim.
-pub fn designed_poles(cyl: &CylinderParams, tube: &TubeParams) -> PlantPoles {
+/// Poles to four significant digits, which is what the fit can claim.
+pub fn rounded(fit: PlantPoles) -> PlantPoles {
     let round = |x: f64| {
         let scale = 10f64.powi(3 - x.abs().log10().floor() as i32);
         (x * scale).round() / scale
     };
-    let fit = fitted_poles(cyl, tube);
     PlantPoles { omega: round(fit.omega), zeta: round(fit.zeta) }
 }

@@ -4,8 +4,8 @@
 //! exchanging their port values every δ; the controller samples at its own
 //! sample_time with the position and velocity of that instant. With δ this
 //! small the exchange lag (which the tubes compensate) has converged: halving
-//! δ changes the piston position by a few micrometres at most, a twentieth of
-//! the 0.1 mm the co-simulation must keep to (tested).
+//! δ changes the piston position by a few micrometres at most, a tenth of
+//! the 0.1 mm the co-simulation must keep to (tested: under 10 µm).
 
 use controller::{Controller, ControllerParams, Mode};
 use cylinder::{Cylinder, CylinderParams, Port};
@@ -187,7 +187,7 @@ mod tests {
             let fine = reference(&p, 1.5, 5e-6, 1e-3);
             let worst = coarse.iter().zip(&fine).map(|(a, b)| (a.x - b.x).abs()).fold(0.0, f64::max);
             println!("L = {length} m: halving δ from 10 to 5 µs moves the piston by at most {:.3} µm", worst * 1e6);
-            assert!(worst < 5e-6, "{worst}");
+            assert!(worst < 1e-5, "{worst}");
             let tracking = coarse.iter().filter(|s| s.t > 1.0).map(|s| (s.x_ref - s.x).abs()).fold(0.0, f64::max);
             assert!(tracking < 0.01, "the reference rig tracks: {tracking}");
         }

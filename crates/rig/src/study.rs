@@ -17,6 +17,7 @@ use master::run::{Run, Settings};
 use master::system::System;
 use master::Error;
 
+use crate::plant::OperatingPoint;
 use crate::variants::{Variant, STEP};
 
 /// Density of air at ANR conditions (20 °C, 101.325 kPa) [kg/m³].
@@ -75,6 +76,8 @@ pub struct Measures {
     /// the polytropic model not, because charging (α_in) and discharging
     /// (α_out) follow different polytropes at constant temperature [kg].
     pub chamber_residual: f64,
+    /// The period-mean piston position and chamber pressures of the window.
+    pub operating: OperatingPoint,
     /// Trace for the plots: (t, r, x) every millisecond over the whole run.
     pub trace: Vec<(f64, f64, f64)>,
 }
@@ -111,6 +114,8 @@ struct ThesisMetric {
     window: Option<(f64, f64)>,
     /// Samples in the window: (t, r, x, F, v).
     samples: Vec<[f64; 5]>,
+    /// Sums of x, p_a and p_b over the window.
+    operating_sums: [f64; 3],
     content_start: f64,
     content_end: f64,
     chamber_inflow: f64,
@@ -145,8 +150,10 @@ impl ThesisMetric {
                 eta_cylinder_harmonic: 0.0,
                 eta_system_harmonic: 0.0,
                 chamber_residual: 0.0,
+                operating: OperatingPoint { x: 0.0, p_a: 0.0, p_b: 0.0 },
                 trace: Vec::new(),
             },
+            operating_sums: [0.0; 3],
             period_sums: [0.0; 2],
             period_count: 0,
             period_index: 0,
@@ -207,6 +214,10 @@ impl ThesisMetric {
         self.chamber_inflow += -(row[ma_c] + row[mb_c]) * STEP;
         self.content_end = self.content(row);
         self.samples.push([t, row[r_c], row[x_c], row[f_c], row[v_c]]);
+        let [.., pa, pb, _, _] = self.columns;
+        for (sum, value) in self.operating_sums.iter_mut().zip([row[x_c], row[pa], row[pb]]) {
+            *sum += value;
+        }
     }
 }
 
@@ -287,6 +298,8 @@ impl ThesisMetric {
         m.high_frequency_rms = (times.iter().zip(&x).map(|(&t, &x)| (x - synthesis(t, w, &hx)).powi(2)).sum::<f64>() / n).sqrt();
         m.harmonic_work = times.iter().map(|&t| (synthesis(t, w, &hf) * synthesis(t, w, &hv)).max(0.0) * STEP).sum();
         m.chamber_residual = self.chamber_inflow - (self.content_end - self.content_start);
+        let [sx, sa, sb] = self.operating_sums;
+        m.operating = OperatingPoint { x: sx / n, p_a: sa / n, p_b: sb / n };
         m.air_nl = m.air_kg / RHO_ANR * 1000.0;
         let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { 0.0 };
         m.eta_cylinder = ratio(m.work, m.fluid_in);

@@ -1,22 +1,22 @@
 //! The rig as an SSP 1.0 system (DESIGN §1, §5): six components, the
 //! connection table, and two variants: short tubes (0.55 m) and long tubes
 //! (3.0 m), each binding its tube length and the PZ plant poles fitted for
-//! it. The SSD writer and the monolithic reference take a variant's values
-//! from the same place, [`Variant::bindings`].
+//! it (tuned at its operating point by `rig tune`). The SSD writer and
+//! the monolithic reference take a variant's values from the same place,
+//! [`Variant::bindings`].
 //!
 //! Connectors are declared for what is connected and for the parameters the
 //! SSD binds, not for unconnected inputs (fmpy's SSP reader mis-wires
 //! those). A master should take each component's full interface from its
 //! FMU's modelDescription.
 
-use std::sync::OnceLock;
-
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
 use fmi2_export::model_description::real_text;
 
-use crate::plant::{designed_poles, PlantPoles};
+use crate::plant::PlantPoles;
+use crate::tuned::TUNED;
 
 /// The variants of the rig.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,13 +47,17 @@ impl Variant {
         }
     }
 
-    /// The PZ design for this variant's tubes (fitted once per process).
+    /// The PZ design for this variant: the poles `rig tune` found at its
+    /// operating point, with the default chamber model.
     pub fn poles(self) -> PlantPoles {
-        static POLES: [OnceLock<PlantPoles>; 2] = [OnceLock::new(), OnceLock::new()];
-        *POLES[self as usize].get_or_init(|| {
-            let tube = tube::TubeParams { length: self.tube_length(), ..tube::TubeParams::DEFAULT };
-            designed_poles(&cylinder::CylinderParams::DEFAULT, &tube)
-        })
+        self.tuned(cylinder::CylinderParams::DEFAULT.thermal_model)
+    }
+
+    /// The tuned poles for a chamber model.
+    pub fn tuned(self, model: cylinder::ThermalModel) -> PlantPoles {
+        let (_, _, omega, zeta) =
+            TUNED.iter().find(|t| t.0 == self.name() && t.1 == model).expect("every variant and model is tuned");
+        PlantPoles { omega: *omega, zeta: *zeta }
     }
 
     /// The values the variant's SSD binds: (component, variable, value).

@@ -41,12 +41,14 @@ fn the_fit_recovers_a_known_second_order_system() {
 }
 
 #[test]
-fn the_controller_defaults_are_the_poles_fitted_for_the_short_tube() {
+fn the_controller_defaults_are_the_short_rigs_tuned_poles() {
+    let tuned = rig::variants::Variant::Short.poles();
+    assert_eq!((tuned.omega, tuned.zeta), (ControllerParams::DEFAULT.omega_p, ControllerParams::DEFAULT.zeta_p));
+}
+
+#[test]
+fn a_cylinder_on_very_short_tubes_fits_as_the_lumped_air_spring() {
     let tube = tube::TubeParams::DEFAULT;
-    let fitted = fitted_poles(&cylinder::CylinderParams::DEFAULT, &tube);
-    println!("fitted: ω_p = {:.2} rad/s, ζ_p = {:.3}", fitted.omega, fitted.zeta);
-    assert!((fitted.omega / ControllerParams::DEFAULT.omega_p - 1.0).abs() < 0.01);
-    assert!((fitted.zeta / ControllerParams::DEFAULT.zeta_p - 1.0).abs() < 0.02);
     // A cylinder on very short tubes is the lumped air spring.
     let stub = tube::TubeParams { length: 0.02, n_segments: 2, ..tube };
     let (fit, lumped) = (

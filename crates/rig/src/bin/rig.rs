@@ -43,6 +43,19 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
         jobs: Option<u32>,
     },
+    /// Tune PZ's poles at each variant's operating point (1 Hz, PZ at the
+    /// equal gain), for both chamber models; --write updates crates/rig/src/tuned.rs.
+    Tune {
+        /// Folder with rig.ssp and rig-long.ssp.
+        #[arg(long, default_value = "fmu")]
+        systems: PathBuf,
+        /// The equal gain [A/m]; default: the controller FMU's Kp.
+        #[arg(long, default_value_t = ControllerParams::DEFAULT.kp)]
+        kp: f64,
+        /// Rewrite crates/rig/src/tuned.rs with the result.
+        #[arg(long)]
+        write: bool,
+    },
     /// Write the variants' SSDs into a folder.
     Ssd {
         #[arg(long)]
@@ -64,6 +77,44 @@ enum Command {
     },
 }
 
+fn tune(systems: &std::path::Path, kp: f64, write: bool) -> Result<(), String> {
+    use cylinder::ThermalModel;
+    let mut lines = Vec::new();
+    for model in [ThermalModel::Energy, ThermalModel::Polytropic] {
+        for variant in Variant::ALL {
+            let tuned = rig::tune::tune(systems, variant, model, kp).map_err(|e| e.to_string())?;
+            for (k, r) in tuned.rounds.iter().enumerate() {
+                println!(
+                    "{} {model:?} round {k}: ω_p {} rad/s, ζ_p {} → settled at x {:.2} mm, p_a {:.3} bar, p_b {:.3} bar; e_rms {:.2} mm",
+                    variant.name(),
+                    r.poles.omega,
+                    r.poles.zeta,
+                    r.operating.x * 1e3,
+                    r.operating.p_a * 1e-5,
+                    r.operating.p_b * 1e-5,
+                    r.e_rms * 1e3
+                );
+            }
+            println!("{} {model:?}: tuned ω_p {} rad/s, ζ_p {}", variant.name(), tuned.poles.omega, tuned.poles.zeta);
+            lines.push(format!(
+                "    (\"{}\", ThermalModel::{model:?}, {:?}, {:?}),",
+                variant.name(),
+                tuned.poles.omega,
+                tuned.poles.zeta
+            ));
+        }
+    }
+    if write {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/tuned.rs");
+        let text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+        let head = &text[..text.find("pub const TUNED").ok_or("tuned.rs has no TUNED")?];
+        let body = format!("pub const TUNED: [(&str, ThermalModel, f64, f64); {}] = [\n{}\n];\n", lines.len(), lines.join("\n"));
+        std::fs::write(&path, format!("{head}{body}")).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Study { study, out, systems, kp, jobs } => {
@@ -80,6 +131,7 @@ fn main() -> ExitCode {
                 })
             }
         }
+        Command::Tune { systems, kp, write } => tune(&systems, kp, write),
         Command::Ssd { out } => Variant::ALL.into_iter().try_for_each(|v| {
             let path = out.join(format!("{}.ssd", v.name()));
             std::fs::write(&path, ssd(v)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
