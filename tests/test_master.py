@@ -352,3 +352,15 @@ def test_parallel_stepping_writes_the_serial_results_and_stops_the_same(tmp_path
     assert abs(read_csv(out)["time"][-1] - 0.7) < 1e-9, "the rows up to the failure are written"
     refused = master("run", chain, "--threads", 2, "--gauss-seidel", check=False)
     assert refused.returncode != 0 and "--threads needs the Jacobi scheme" in refused.stderr
+
+
+def test_the_tube_length_study_shows_pz_holding_on_long_tubes(tmp_path):
+    rig("study", "tubes", "--out", tmp_path, "--systems", REPO / "fmu", "--jobs", 2)
+    with open(tmp_path / "tubes.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 18 and (tmp_path / "tubes.png").stat().st_size > 10_000
+    best = {(float(r["tube_m"]), r["controller"]): r["best_e_rms_m"] for r in rows}
+    # PZ at its best stable gain stays within 2.5x of its short-tube error on 5 m tubes; P does not hold there at all.
+    assert float(best[(5.0, "PZ")]) < 2.5 * float(best[(0.5, "PZ")])
+    assert best[(5.0, "P")] == "" or float(best[(5.0, "P")]) > 2 * float(best[(0.5, "P")])
+    assert all(float(best[(length, "PZ")]) < float(best[(length, "P")] or "inf") for length in [0.5, 1.0, 2.0, 3.0, 4.0, 5.0])

@@ -2,7 +2,8 @@
 //! SSD writer ([`variants`]), the PZ plant fit ([`plant`]) and its tuning at
 //! the operating point ([`tune`], [`tuned`]), the monolithic
 //! reference ([`reference`]), and the thesis study with its plots
-//! ([`study`], [`plots`], [`thesis`]), run on the general engine (the `master` crate),
+//! ([`study`], [`plots`], [`thesis`]) and the tube-length study
+//! ([`tubes`]), run on the general engine (the `master` crate),
 //! which knows nothing of the rig.
 
 pub mod plant;
@@ -10,6 +11,7 @@ pub mod plots;
 pub mod reference;
 pub mod study;
 pub mod thesis;
+pub mod tubes;
 pub mod tune;
 pub mod tuned;
 pub mod variants;

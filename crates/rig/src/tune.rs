@@ -36,9 +36,14 @@ pub struct Tuned {
 }
 
 pub fn tune(systems: &Path, variant: Variant, thermal_model: ThermalModel, kp: f64) -> Result<Tuned, Error> {
+    tune_length(systems, variant, variant.tube_length(), thermal_model, kp)
+}
+
+/// Tunes a variant's rig with both tubes of `length`.
+pub fn tune_length(systems: &Path, variant: Variant, length: f64, thermal_model: ThermalModel, kp: f64) -> Result<Tuned, Error> {
     let system = System::load(&systems.join(format!("{}.ssp", variant.name())), false, 3)?;
     let cylinder = CylinderParams { thermal_model, ..CylinderParams::DEFAULT };
-    let tube = tube::TubeParams { length: variant.tube_length(), ..tube::TubeParams::DEFAULT };
+    let tube = tube::TubeParams { length, ..tube::TubeParams::DEFAULT };
     let pz = CONTROLLERS[2];
     let mut poles = rounded(crate::plant::fitted_poles(&cylinder, &tube));
     let mut rounds = Vec::new();
@@ -47,7 +52,10 @@ pub fn tune(systems: &Path, variant: Variant, thermal_model: ThermalModel, kp: f
             system.reset().map_err(|e| Error::new(e.to_string()))?;
         }
         let mut case = Case::on(variant, pz, 1.0, kp);
+        case.length = length;
         case.extra = vec![
+            ("tube_a.length".into(), length.to_string()),
+            ("tube_b.length".into(), length.to_string()),
             ("controller.omega_p".into(), poles.omega.to_string()),
             ("controller.zeta_p".into(), poles.zeta.to_string()),
             ("cylinder.thermal_model".into(), (thermal_model as i32).to_string()),

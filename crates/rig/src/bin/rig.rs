@@ -25,7 +25,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a study: `thesis` is the thesis's matrix of tubes, controllers and frequencies.
+    /// Run a study: `thesis` is the thesis's matrix of tubes, controllers and
+    /// frequencies; `tubes` the tracking error against tube length.
     Study {
         /// The study; only `thesis`.
         study: String,
@@ -118,8 +119,14 @@ fn tune(systems: &std::path::Path, kp: f64, write: bool) -> Result<(), String> {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Study { study, out, systems, kp, jobs } => {
-            if study != "thesis" {
-                Err(format!("unknown study \"{study}\"; the studies are: thesis"))
+            let jobs_or_cores = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
+            if study == "tubes" {
+                let kp = kp.unwrap_or(ControllerParams::DEFAULT.kp);
+                rig::tubes::run(&systems, &out, kp, jobs_or_cores)
+                    .map_err(|e| e.to_string())
+                    .map(|rows| println!("{} rows; wrote {}/tubes.csv, tubes.md, tubes.png", rows.len(), out.display()))
+            } else if study != "thesis" {
+                Err(format!("unknown study \"{study}\"; the studies are: thesis, tubes"))
             } else {
                 let jobs = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
                 rig::thesis::run(&systems, &out, kp, jobs).map_err(|e| e.to_string()).map(|(results, kp)| {
