@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use cylinder::ThermalModel;
 use master::Error;
 
 use crate::plots::thesis_plots;
@@ -19,6 +20,22 @@ use crate::variants::Variant;
 /// DIR/summary.csv, DIR/summary.md and the plots. Returns the matrix's
 /// measures and the equal gain.
 pub fn run(systems: &Path, out: &Path, kp: Option<f64>, jobs: usize) -> Result<(Vec<Measures>, f64), Error> {
+    run_with(systems, out, kp, jobs, cylinder::CylinderParams::DEFAULT.thermal_model)
+}
+
+/// The same with a chamber model of choice; PZ's poles are the ones tuned
+/// for it.
+pub fn run_with(systems: &Path, out: &Path, kp: Option<f64>, jobs: usize, model: ThermalModel) -> Result<(Vec<Measures>, f64), Error> {
+    let case = |variant: Variant, controller, frequency, gain| {
+        let mut case = Case::on(variant, controller, frequency, gain);
+        let poles = variant.tuned(model);
+        case.extra = vec![
+            ("cylinder.thermal_model".into(), (model as i32).to_string()),
+            ("controller.omega_p".into(), poles.omega.to_string()),
+            ("controller.zeta_p".into(), poles.zeta.to_string()),
+        ];
+        case
+    };
     std::fs::create_dir_all(out).map_err(|e| Error::new(format!("cannot create {}: {e}", out.display())))?;
     let bar = |n: usize, what: &str| {
         let bar = indicatif::ProgressBar::new(n as u64);
@@ -32,7 +49,7 @@ pub fn run(systems: &Path, out: &Path, kp: Option<f64>, jobs: usize) -> Result<(
     for variant in Variant::ALL {
         for controller in CONTROLLERS {
             for gain in GAINS {
-                scan_cases.push(Case::on(variant, controller, 1.0, gain));
+                scan_cases.push(case(variant, controller, 1.0, gain));
             }
         }
     }
@@ -48,7 +65,7 @@ pub fn run(systems: &Path, out: &Path, kp: Option<f64>, jobs: usize) -> Result<(
     for variant in Variant::ALL {
         for controller in CONTROLLERS {
             for frequency in FREQUENCIES {
-                cases.push(Case::on(variant, controller, frequency, kp));
+                cases.push(case(variant, controller, frequency, kp));
             }
         }
     }

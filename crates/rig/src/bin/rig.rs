@@ -43,6 +43,9 @@ enum Command {
         /// Runs at a time; default: one per core. The results do not depend on it.
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
         jobs: Option<u32>,
+        /// The cylinder's chamber model: 1 energy equation (default), 0 polytropic.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=1))]
+        thermal_model: i32,
     },
     /// Tune PZ's poles at each variant's operating point (1 Hz, PZ at the
     /// equal gain), for both chamber models; --write updates crates/rig/src/tuned.rs.
@@ -118,7 +121,7 @@ fn tune(systems: &std::path::Path, kp: f64, write: bool) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Study { study, out, systems, kp, jobs } => {
+        Command::Study { study, out, systems, kp, jobs, thermal_model } => {
             let jobs_or_cores = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
             if study == "tubes" {
                 let kp = kp.unwrap_or(ControllerParams::DEFAULT.kp);
@@ -129,7 +132,7 @@ fn main() -> ExitCode {
                 Err(format!("unknown study \"{study}\"; the studies are: thesis, tubes"))
             } else {
                 let jobs = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
-                rig::thesis::run(&systems, &out, kp, jobs).map_err(|e| e.to_string()).map(|(results, kp)| {
+                rig::thesis::run_with(&systems, &out, kp, jobs, cylinder::ThermalModel::from_index(thermal_model)).map_err(|e| e.to_string()).map(|(results, kp)| {
                     println!(
                         "{} cases at the equal gain {kp} A/m; wrote {}/summary.csv, summary.md, tracking.png, errors.png, efficiency.png",
                         results.len(),
