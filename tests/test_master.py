@@ -100,7 +100,7 @@ def test_master_agrees_with_fmpy_ssp_on_the_rig(tmp_path):
 def test_the_rig_tracks_the_default_sine_in_the_master(tmp_path):
     out, plot = tmp_path / "rig.csv", tmp_path / "rig.png"
     result = master("run", ssp_path("rig"), "--output", out, "--plot", plot)
-    assert "real-time factor" in result.stdout
+    assert "real-time factor" in result.stderr
     r = read_csv(out)
     t, x, ref = r["time"], r["cylinder.x"], r["controller.x_ref"]
     assert abs(t[-1] - 3.0) < 1e-9 and abs(t[1] - 2e-4) < 1e-12, "default stop time and step from the SSD"
@@ -122,7 +122,7 @@ def test_every_output_is_in_the_csv_and_params_reach_undeclared_parameters(tmp_p
 def test_a_model_that_ends_the_simulation_stops_normally(tmp_path):
     out = tmp_path / "c.csv"
     result = master("run", COUNTER, "--param", "counter.stop_at=0.3", "--output", out)
-    assert "ended the simulation at t = 0.3" in result.stdout
+    assert "ended the simulation at t = 0.3" in result.stderr
     r = read_csv(out)
     assert abs(r["time"][-1] - 0.3) < 1e-9 and abs(r["counter.y"][-1] - 0.3) < 1e-9
 
@@ -257,7 +257,7 @@ def test_a_bare_ssd_with_an_ssv_file_and_both_schemes(tmp_path):
         out = tmp_path / f"{scheme}.csv"
         args = ["run", tmp_path / "chain.ssd", "--step", 0.01, "--output-interval", 0.1, "--output", out]
         result = master(*args, *(["--gauss-seidel"] if scheme == "gauss-seidel" else []))
-        assert "first ended the simulation at t = 0.8" in result.stdout, result.stdout
+        assert "first ended the simulation at t = 0.8" in result.stderr, result.stderr
         results[scheme] = read_csv(out)
     jacobi, gs = results["jacobi"], results["gauss-seidel"]
     # Rows at 0, 0.1, ..., 0.8 (the .ssv's stop_at), every tenth step.
@@ -341,7 +341,7 @@ def test_parallel_stepping_writes_the_serial_results_and_stops_the_same(tmp_path
     for threads in [1, 2]:
         out = tmp_path / f"t{threads}.csv"
         result = master("run", chain, "--step", 0.01, "--threads", threads, "--output", out)
-        assert "first ended the simulation at t = 0.8" in result.stdout, result.stdout
+        assert "first ended the simulation at t = 0.8" in result.stderr, result.stderr
         texts[threads] = out.read_text()
     assert texts[1] == texts[2] and texts[1].count("\n") == 82
     out = tmp_path / "fail.csv"
@@ -364,3 +364,61 @@ def test_the_tube_length_study_shows_pz_holding_on_long_tubes(tmp_path):
     assert float(best[(5.0, "PZ")]) < 2.5 * float(best[(0.5, "PZ")])
     assert best[(5.0, "P")] == "" or float(best[(5.0, "P")]) > 2 * float(best[(0.5, "P")])
     assert all(float(best[(length, "PZ")]) < float(best[(length, "P")] or "inf") for length in [0.5, 1.0, 2.0, 3.0, 4.0, 5.0])
+
+
+def test_a_mat_file_holds_the_same_rows_as_the_csv(tmp_path):
+    from scipy.io import loadmat
+
+    csv_out, mat_out = tmp_path / "r.csv", tmp_path / "r.mat"
+    for out in [csv_out, mat_out]:
+        master("run", ssp_path("rig"), "--stop-time", 0.05, "--output", out)
+    table = read_csv(csv_out)
+    mat = loadmat(mat_out)
+    names = [str(n).rstrip() for n in mat["names"]]
+    assert names == list(table), "one name per column, in the CSV's order"
+    assert mat["data"].shape == (len(table["time"]), len(names))
+    for k, name in enumerate(names):
+        # The CSV prints 17 significant digits: both are the same doubles.
+        assert np.array_equal(mat["data"][:, k], table[name]), name
+
+
+def test_record_and_output_interval_choose_the_columns_and_rows(tmp_path):
+    out = tmp_path / "r.csv"
+    master("run", ssp_path("rig"), "--stop-time", 0.1, "--record", "cylinder.*", "--record", "controller.e",
+           "--output-interval", 0.01, "--output", out)
+    table = read_csv(out)
+    columns = set(table) - {"time"}
+    assert "controller.e" in columns and "cylinder.x" in columns and "cylinder.p_a" in columns
+    assert all(c.startswith("cylinder.") or c == "controller.e" for c in columns), columns
+    assert np.allclose(table["time"], np.arange(11) * 0.01, atol=1e-12)
+    # The same run recorded every step agrees at the recorded times.
+    full = tmp_path / "full.csv"
+    master("run", ssp_path("rig"), "--stop-time", 0.1, "--output", full)
+    every = read_csv(full)
+    pick = [int(round(t / 2e-4)) for t in table["time"]]
+    assert np.array_equal(every["cylinder.x"][pick], table["cylinder.x"])
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--output-interval", "0.00033"], "whole multiple"),
+    (["--record", "nothing.*"], "matches no output"),
+    (["--output", "r.txt"], "give a .csv or a .mat file"),
+    (["--log-level", "loud"], "possible values"),
+])
+def test_bad_run_arguments_are_usage_errors(tmp_path, args, words):
+    result = master("run", ssp_path("rig"), "--stop-time", 0.01, *args, check=False)
+    assert result.returncode == 2 and words in result.stderr, (args, result.stderr)
+
+
+def test_inspect_json_lists_components_variables_and_connections():
+    import json
+
+    report = json.loads(master("inspect", ssp_path("rig"), "--json").stdout)
+    names = {c["name"] for c in report["components"]}
+    assert {"controller", "valve_ext", "tube_a", "cylinder"} <= names
+    cylinder = next(c for c in report["components"] if c["name"] == "cylinder")
+    assert cylinder["guid"].startswith("{") and cylinder["version"]
+    assert report["unconnected_inputs"] == ["controller.x_ref_in", "cylinder.F_load"]
+    x = next(v for v in cylinder["variables"] if v["name"] == "x")
+    assert x["causality"] == "output" and x["unit"] == "m"
+    assert any(c["from"] == "cylinder.x" and c["to"] == "controller.x" for c in report["connections"]), report["connections"]

@@ -2,9 +2,14 @@
 //!
 //! `master run <system.ssp|system.ssd|model.fmu> [--stop-time S] [--step H]
 //!   [--param component.variable=value ...] [--input inputs.csv]
-//!   [--output results.csv] [--output-interval DT] [--plot plot.png [--plot-vars a,b]]`
+//!   [--output results.csv|results.mat] [--record PATTERN ...] [--output-interval DT]
+//!   [--plot plot.png [--plot-vars a,b]] [--log-level LEVEL]`
 //!
-//! `master inspect <system>` lists components, variables and unconnected inputs.
+//! `master inspect <system> [--json]` lists components, variables,
+//! connections and unconnected inputs; `master pack` packs a system as one FMU.
+//!
+//! Exit status: 0 success, 1 a failed run or a bad model or system, 2 a
+//! usage error.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -14,7 +19,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use master::observer::{Column, Ended, Flow, Observer};
 use master::plot::Plotter;
-use master::results::CsvWriter;
+use master::results::{CsvWriter, MatWriter, Recorded};
 use master::run::{Run, Settings};
 use master::spec::Scheme;
 use master::system::System;
@@ -22,6 +27,7 @@ use master::Error;
 
 #[derive(Parser)]
 #[command(name = "master", version, about = "Co-simulation master for FMI 2.0 Co-Simulation FMUs and SSP 1.0 systems")]
+#[command(allow_negative_numbers = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -29,7 +35,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate a system (.ssp, .ssd) or a single FMU and write a CSV.
+    /// Simulate a system (.ssp, .ssd) or a single FMU and write the results (CSV or MAT).
     Run {
         system: PathBuf,
         /// Stop time [s]; default: the system's DefaultExperiment.
@@ -45,9 +51,18 @@ enum Command {
         /// Feed unconnected inputs from a CSV (time, component.variable...).
         #[arg(long)]
         input: Option<PathBuf>,
-        /// Results file; default: results/<system name>.csv.
+        /// Results file, .csv or .mat (MAT-file version 4); default:
+        /// results/<system name>.csv.
         #[arg(long)]
         output: Option<PathBuf>,
+        /// Record only the outputs that match (a shell glob on
+        /// component.variable; repeatable); default: every output.
+        #[arg(long = "record", value_name = "PATTERN")]
+        record: Vec<String>,
+        /// Echo FMU messages of this status and worse: error, warning
+        /// (default), info (every message), debug (info, and the FMUs' debug logging on).
+        #[arg(long, value_parser = ["error", "warning", "info", "debug"])]
+        log_level: Option<String>,
         /// Time between result rows [s]; default: every step.
         #[arg(long)]
         output_interval: Option<f64>,
@@ -64,7 +79,7 @@ enum Command {
         /// bitwise the same as serial; pays only for costly doSteps).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
         threads: u32,
-        /// Ask the FMUs for debug logging.
+        /// The same as --log-level debug.
         #[arg(long)]
         debug_logging: bool,
         /// Go on when an FMU returns NaN or an infinity (by default the run
@@ -76,8 +91,14 @@ enum Command {
         #[arg(long, value_name = "SECONDS")]
         step_timeout: Option<f64>,
     },
-    /// List the components, their variables and the unconnected inputs.
-    Inspect { system: PathBuf },
+    /// List the components (FMU, version, GUID), their variables (causality,
+    /// type, unit, start, bound value), the connections and the unconnected inputs.
+    Inspect {
+        system: PathBuf,
+        /// As JSON, for scripts.
+        #[arg(long)]
+        json: bool,
+    },
     /// Pack a system (.ssp or .ssd) of FMI 2.0 CS FMUs into one FMI 2.0 CS FMU.
     Pack {
         system: PathBuf,
@@ -133,36 +154,72 @@ impl Observer for Progress {
     }
 }
 
-fn run(cli: RunArgs) -> Result<ExitCode, Error> {
-    let system = System::load(&cli.system, cli.debug_logging, 1)?;
+/// Why the command failed: how the user called it (exit 2), or the model,
+/// the system or the run (exit 1).
+enum Failure {
+    Usage(String),
+    Run(Error),
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        Failure::Run(e)
+    }
+}
+
+fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
+    let level = if cli.debug_logging { Some("debug") } else { cli.log_level.as_deref() };
+    let (echo_from, debug) = match level {
+        Some("error") => (3, false),
+        Some("info") => (0, false),
+        Some("debug") => (0, true),
+        _ => (1, false),
+    };
     let parameters = cli
         .params
         .iter()
         .map(|p| {
             p.split_once('=')
                 .map(|(t, v)| (t.to_string(), v.to_string()))
-                .ok_or_else(|| Error::new(format!("--param \"{p}\": expected component.variable=value")))
+                .ok_or_else(|| Failure::Usage(format!("--param \"{p}\": expected component.variable=value")))
         })
         .collect::<Result<Vec<_>, _>>()?;
+    let step_timeout = match cli.step_timeout {
+        None => None,
+        Some(s) if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
+        Some(s) => return Err(Failure::Usage(format!("--step-timeout {s}: expected a positive number of seconds"))),
+    };
+    let extension = cli.output.as_ref().map(|p| p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase());
+    if let Some(e) = extension.as_deref().filter(|e| *e != "csv" && *e != "mat") {
+        return Err(Failure::Usage(format!("--output: \".{e}\" is not a results format; give a .csv or a .mat file")));
+    }
+    let system = System::load(&cli.system, debug, echo_from)?;
     let settings = Settings {
         stop_time: cli.stop_time,
         step: cli.step,
         scheme: cli.gauss_seidel.then_some(Scheme::GaussSeidel),
         threads: cli.threads as usize,
-        parameters,
+        parameters: parameters.clone(),
         input: cli.input.clone(),
         allow_nonfinite: cli.allow_nonfinite,
-        step_timeout: match cli.step_timeout {
-            None => None,
-            Some(s) if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
-            Some(s) => return Err(Error::new(format!("--step-timeout {s}: expected a positive number of seconds"))),
-        },
+        step_timeout,
     };
     let run = Run::new(&system, &settings)?;
+    let outputs: Vec<Column> = system.outputs().into_iter().map(|(name, unit)| Column { name, unit }).collect();
+    master::results::select(&outputs, &cli.record).map_err(|e| Failure::Usage(e.to_string()))?;
     let every = match cli.output_interval {
         None => 1,
-        Some(dt) if dt >= run.step => ((dt / run.step).round() as u64).max(1),
-        Some(dt) => return Err(Error::new(format!("--output-interval {dt} is shorter than the step {}", run.step))),
+        Some(dt) => {
+            let k = (dt / run.step).round();
+            if !(k >= 1.0 && (k * run.step - dt).abs() <= 1e-9 * dt.abs()) {
+                return Err(Failure::Usage(format!(
+                    "--output-interval {dt} is not a whole multiple of the step {}; try {}",
+                    run.step,
+                    k.max(1.0) * run.step
+                )));
+            }
+            k as u64
+        }
     };
     let output = match &cli.output {
         Some(path) => path.clone(),
@@ -171,27 +228,38 @@ fn run(cli: RunArgs) -> Result<ExitCode, Error> {
             PathBuf::from("results").join(format!("{}.csv", system.name))
         }
     };
-    let mut csv = CsvWriter::new(&output, every, run.threads <= 1);
+    let mut results: Box<dyn Observer> = if extension.as_deref() == Some("mat") {
+        Box::new(Recorded::new(MatWriter::new(&output, every), cli.record.clone()))
+    } else {
+        Box::new(Recorded::new(CsvWriter::new(&output, every, run.threads <= 1), cli.record.clone()))
+    };
     let mut progress =
         Progress { bar: indicatif::ProgressBar::hidden(), steps: run.steps(), began: Instant::now(), shown: false, seen: 0 };
-    let mut plotter = cli.plot.as_ref().map(|path| Plotter::new(path, &system.name, cli.plot_vars.clone()));
-    let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut progress];
+    let title = if parameters.is_empty() {
+        system.name.clone()
+    } else {
+        let set: Vec<String> = parameters.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        format!("{}: {}", system.name, set.join(", "))
+    };
+    let mut plotter = cli.plot.as_ref().map(|path| Plotter::new(path, &title, cli.plot_vars.clone()));
+    let mut observers: Vec<&mut dyn Observer> = vec![results.as_mut(), &mut progress];
     if let Some(p) = plotter.as_mut() {
         observers.push(p);
     }
     let report = run.execute(&system, &mut observers)?;
-    println!(
-        "simulated {:.6} s in {:.3} s wall time (real-time factor {:.1}), {} steps of {} instances",
+    let instances = system.components.len();
+    eprintln!(
+        "simulated {:.6} s in {:.3} s wall time (real-time factor {:.1}), {} steps of {instances} instance{}",
         report.simulated,
         report.wall,
         report.simulated / report.wall.max(1e-9),
         report.steps,
-        system.components.len()
+        if instances == 1 { "" } else { "s" }
     );
     Ok(match report.ended {
         Ended::Completed | Ended::Stopped { .. } => ExitCode::SUCCESS,
         Ended::TerminatedBy { instance, time } => {
-            println!("{instance} ended the simulation at t = {time}");
+            eprintln!("{instance} ended the simulation at t = {time}");
             ExitCode::SUCCESS
         }
         Ended::Failed { time, error } => {
@@ -211,6 +279,8 @@ struct RunArgs {
     output_interval: Option<f64>,
     plot: Option<PathBuf>,
     plot_vars: Option<Vec<String>>,
+    record: Vec<String>,
+    log_level: Option<String>,
     gauss_seidel: bool,
     threads: u32,
     debug_logging: bool,
@@ -218,17 +288,90 @@ struct RunArgs {
     step_timeout: Option<f64>,
 }
 
-fn inspect(path: &std::path::Path) -> Result<(), Error> {
+/// Prints what a system holds; a closed pipe (`| head`) ends it quietly.
+fn inspect(path: &Path, json: bool) -> Result<(), Error> {
     let sys = System::load(path, false, 3)?;
-    println!("system {} ({} components)", sys.name, sys.components.len());
-    for c in &sys.components {
-        println!("  {} = {}", c.name, c.instance.fmu.path.display());
-        for v in &c.instance.fmu.description.model_variables.variables {
-            println!("    {:<20} {:<20} {}", v.name, v.causality(), v.kind().as_str());
-        }
+    let free = sys.free_inputs();
+    let bound = |c: usize, vr: u32| {
+        sys.bindings.iter().find(|b| b.component == c && b.vr == vr).map(|b| match &b.value {
+            master::value::Value::Real(x) => x.to_string(),
+            master::value::Value::Integer(i) => i.to_string(),
+            master::value::Value::Boolean(b) => b.to_string(),
+            master::value::Value::String(s) => s.clone(),
+        })
+    };
+    let mut out = std::io::stdout().lock();
+    let written = if json {
+        let components: Vec<serde_json::Value> = sys
+            .components
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let md = &c.instance.fmu.description;
+                let variables: Vec<serde_json::Value> = md
+                    .model_variables
+                    .variables
+                    .iter()
+                    .map(|v| {
+                        serde_json::json!({
+                            "name": v.name, "causality": v.causality(), "type": v.kind().as_str(), "unit": v.unit(),
+                            "start": v.start(), "bound": bound(k, v.value_reference), "description": v.description,
+                        })
+                    })
+                    .collect();
+                serde_json::json!({
+                    "name": c.name, "fmu": md.model_name, "version": md.version, "guid": md.guid, "variables": variables,
+                })
+            })
+            .collect();
+        let connections: Vec<serde_json::Value> =
+            sys.connections().into_iter().map(|(from, to)| serde_json::json!({"from": from, "to": to})).collect();
+        let doc = serde_json::json!({"system": sys.name, "components": components, "connections": connections, "unconnected_inputs": free});
+        writeln!(out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default())
+    } else {
+        (|| -> std::io::Result<()> {
+            let n = sys.components.len();
+            writeln!(out, "system {} ({n} component{})", sys.name, if n == 1 { "" } else { "s" })?;
+            for (k, c) in sys.components.iter().enumerate() {
+                let md = &c.instance.fmu.description;
+                writeln!(
+                    out,
+                    "  {}: FMU {} version {} GUID {}",
+                    c.name,
+                    md.model_name,
+                    md.version.as_deref().unwrap_or("?"),
+                    md.guid
+                )?;
+                writeln!(
+                    out,
+                    "    {:<20} {:<20} {:<8} {:<10} {:<14} {:<14} description",
+                    "variable", "causality", "type", "unit", "start", "bound"
+                )?;
+                for v in &md.model_variables.variables {
+                    writeln!(
+                        out,
+                        "    {:<20} {:<20} {:<8} {:<10} {:<14} {:<14} {}",
+                        v.name,
+                        v.causality(),
+                        v.kind().as_str(),
+                        v.unit().unwrap_or(""),
+                        v.start().unwrap_or(""),
+                        bound(k, v.value_reference).unwrap_or_default(),
+                        v.description.as_deref().unwrap_or("")
+                    )?;
+                }
+            }
+            writeln!(out, "connections:")?;
+            for (from, to) in sys.connections() {
+                writeln!(out, "  {from} -> {to}")?;
+            }
+            writeln!(out, "unconnected inputs: {}", free.join(", "))
+        })()
+    };
+    match written {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Error::new(format!("cannot write: {e}"))),
+        _ => Ok(()),
     }
-    println!("unconnected inputs: {}", sys.free_inputs().join(", "));
-    Ok(())
 }
 
 /// Writes `out`: the engine library as binaries/linux64/<id>.so, the system
@@ -304,6 +447,8 @@ fn main() -> ExitCode {
             output_interval,
             plot,
             plot_vars,
+            record,
+            log_level,
             gauss_seidel,
             threads,
             debug_logging,
@@ -319,17 +464,25 @@ fn main() -> ExitCode {
             output_interval,
             plot,
             plot_vars,
+            record,
+            log_level,
             gauss_seidel,
             threads,
             debug_logging,
             allow_nonfinite,
             step_timeout,
         }),
-        Command::Inspect { system } => inspect(&system).map(|()| ExitCode::SUCCESS),
-        Command::Pack { system, out, engine } => pack(&system, &out, engine).map(|()| ExitCode::SUCCESS),
+        Command::Inspect { system, json } => inspect(&system, json).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
+        Command::Pack { system, out, engine } => pack(&system, &out, engine).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
     };
-    result.unwrap_or_else(|e| {
-        eprintln!("master: {e}");
-        ExitCode::FAILURE
+    result.unwrap_or_else(|failure| match failure {
+        Failure::Usage(message) => {
+            eprintln!("master: {message}");
+            ExitCode::from(2)
+        }
+        Failure::Run(e) => {
+            eprintln!("master: {e}");
+            ExitCode::FAILURE
+        }
     })
 }

@@ -19,6 +19,10 @@ pub struct ModelDescription {
     pub model_name: String,
     #[serde(rename = "@guid")]
     pub guid: String,
+    #[serde(rename = "@version", default)]
+    pub version: Option<String>,
+    #[serde(rename = "@description", default)]
+    pub description: Option<String>,
     #[serde(rename = "CoSimulation")]
     pub co_simulation: Option<CoSimulation>,
     #[serde(rename = "DefaultExperiment")]

@@ -278,3 +278,159 @@ impl RowWriter {
         }
     }
 }
+
+/// Writes a MAT-file (version 4, which scipy.io.loadmat and MATLAB read) at
+/// the end of the run: a matrix `data` (a row per sample: time, then the
+/// recorded variables) and a char matrix `names` (a row per column of
+/// `data`, the first `time`). It keeps every row in memory until then.
+pub struct MatWriter {
+    path: PathBuf,
+    every: u64,
+    columns: Vec<String>,
+    rows: Vec<f64>,
+}
+
+impl MatWriter {
+    pub fn new(path: &Path, every: u64) -> Self {
+        MatWriter { path: path.to_path_buf(), every: every.max(1), columns: vec![], rows: vec![] }
+    }
+}
+
+/// One MAT v4 matrix: header (type, rows, columns, imaginary flag, name
+/// length), the name with its NUL, then the values column by column.
+fn mat4_matrix(out: &mut Vec<u8>, name: &str, text: bool, rows: usize, columns: usize, column_major: &[f64]) {
+    // Type MOPT: little-endian IEEE (M = 0), double (P = 0), full (T = 0) or text (T = 1).
+    let header = [if text { 1i32 } else { 0 }, rows as i32, columns as i32, 0, name.len() as i32 + 1];
+    for h in header {
+        out.extend_from_slice(&h.to_le_bytes());
+    }
+    out.extend_from_slice(name.as_bytes());
+    out.push(0);
+    for v in column_major {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+impl Observer for MatWriter {
+    fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
+        self.columns = std::iter::once("time".to_string()).chain(columns.iter().map(|c| c.name.clone())).collect();
+        // Fail now, not after the run, if the file cannot be written.
+        std::fs::File::create(&self.path).map_err(|e| Error::new(format!("cannot create {}: {e}", self.path.display())))?;
+        Ok(())
+    }
+
+    fn wants(&self, step: u64, last: bool) -> bool {
+        last || step.is_multiple_of(self.every)
+    }
+
+    fn sample(&mut self, t: f64, values: &[f64]) -> Result<Flow, Error> {
+        self.rows.push(t);
+        self.rows.extend_from_slice(values);
+        Ok(Flow::Continue)
+    }
+
+    fn finish(&mut self, _: &Ended) -> Result<(), Error> {
+        let width = self.columns.len();
+        let n = self.rows.len() / width.max(1);
+        let mut data = Vec::with_capacity(self.rows.len());
+        for c in 0..width {
+            data.extend((0..n).map(|r| self.rows[r * width + c]));
+        }
+        let longest = self.columns.iter().map(|c| c.chars().count()).max().unwrap_or(0);
+        let padded: Vec<Vec<char>> =
+            self.columns.iter().map(|c| c.chars().chain(std::iter::repeat(' ')).take(longest).collect()).collect();
+        let mut names = Vec::with_capacity(width * longest);
+        for k in 0..longest {
+            names.extend(padded.iter().map(|row| row[k] as u32 as f64));
+        }
+        let mut out = Vec::new();
+        mat4_matrix(&mut out, "data", false, n, width, &data);
+        mat4_matrix(&mut out, "names", true, width, longest, &names);
+        std::fs::write(&self.path, out).map_err(|e| Error::new(format!("cannot write {}: {e}", self.path.display())))
+    }
+}
+
+/// The columns `patterns` pick (shell globs on `component.variable`, any
+/// of them); every column when there are none. An unmatched pattern is an
+/// error that lists what there is.
+pub fn select(columns: &[Column], patterns: &[String]) -> Result<Vec<usize>, Error> {
+    if patterns.is_empty() {
+        return Ok((0..columns.len()).collect());
+    }
+    let globs = patterns
+        .iter()
+        .map(|p| glob::Pattern::new(p).map_err(|e| Error::new(format!("--record \"{p}\": {e}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    for (g, p) in globs.iter().zip(patterns) {
+        if !columns.iter().any(|c| g.matches(&c.name)) {
+            let names: Vec<&str> = columns.iter().map(|c| c.name.as_str()).collect();
+            return Err(Error::new(format!("--record \"{p}\" matches no output; the outputs are {}", names.join(", "))));
+        }
+    }
+    Ok((0..columns.len()).filter(|&k| globs.iter().any(|g| g.matches(&columns[k].name))).collect())
+}
+
+/// An observer that passes on only some columns to another.
+pub struct Recorded<O> {
+    pub inner: O,
+    patterns: Vec<String>,
+    picked: Vec<usize>,
+    row: Vec<f64>,
+}
+
+impl<O: Observer> Recorded<O> {
+    pub fn new(inner: O, patterns: Vec<String>) -> Self {
+        Recorded { inner, patterns, picked: vec![], row: vec![] }
+    }
+}
+
+impl<O: Observer> Observer for Recorded<O> {
+    fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
+        self.picked = select(columns, &self.patterns)?;
+        self.row = Vec::with_capacity(self.picked.len());
+        let chosen: Vec<Column> = self.picked.iter().map(|&k| columns[k].clone()).collect();
+        self.inner.start(&chosen)
+    }
+
+    fn wants(&self, step: u64, last: bool) -> bool {
+        self.inner.wants(step, last)
+    }
+
+    fn sample(&mut self, t: f64, values: &[f64]) -> Result<Flow, Error> {
+        self.row.clear();
+        self.row.extend(self.picked.iter().map(|&k| values[k]));
+        self.inner.sample(t, &self.row)
+    }
+
+    fn finish(&mut self, ended: &Ended) -> Result<(), Error> {
+        self.inner.finish(ended)
+    }
+
+    fn rescue(&self) -> Option<Box<dyn Fn() + Send>> {
+        self.inner.rescue()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_mat4_file_has_its_headers_names_and_column_major_data() {
+        let dir = std::env::temp_dir().join(format!("mat-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.mat");
+        let mut w = MatWriter::new(&path, 1);
+        w.start(&[Column { name: "a.x".into(), unit: None }]).unwrap();
+        w.sample(0.0, &[1.0]).unwrap();
+        w.sample(0.5, &[2.0]).unwrap();
+        w.finish(&Ended::Completed).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let int = |at: usize| i32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+        assert_eq!((int(0), int(4), int(8), int(12), int(16)), (0, 2, 2, 0, 5));
+        assert_eq!(&bytes[20..25], b"data\0");
+        let f = |k: usize| f64::from_le_bytes(bytes[25 + 8 * k..33 + 8 * k].try_into().unwrap());
+        assert_eq!([f(0), f(1), f(2), f(3)], [0.0, 0.5, 1.0, 2.0], "column by column: time, then a.x");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

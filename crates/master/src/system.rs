@@ -418,6 +418,16 @@ impl System {
         Ok(Binding { component: k, name: target.to_string(), vr: v.value_reference, value })
     }
 
+    /// Every connection as ("from.output", "to.input").
+    pub fn connections(&self) -> Vec<(String, String)> {
+        let name = |k: usize, vr: u32, causality: &str| {
+            let c = &self.components[k];
+            let v = c.instance.fmu.description.with_causality(causality).find(|v| v.value_reference == vr);
+            format!("{}.{}", c.name, v.map_or("?", |v| v.name.as_str()))
+        };
+        self.links.iter().map(|l| (name(l.from, l.from_vr, "output"), name(l.to, l.to_vr, "input"))).collect()
+    }
+
     /// Inputs that no connection feeds, as "component.variable".
     pub fn free_inputs(&self) -> Vec<String> {
         let mut free = Vec::new();
