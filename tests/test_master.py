@@ -404,6 +404,7 @@ def test_record_and_output_interval_choose_the_columns_and_rows(tmp_path):
     (["--record", "nothing.*"], "matches no output"),
     (["--output", "r.txt"], "give a .csv or a .mat file"),
     (["--log-level", "loud"], "possible values"),
+    (["--step", "-1"], "--step -1: expected a positive number"),
 ])
 def test_bad_run_arguments_are_usage_errors(tmp_path, args, words):
     result = master("run", ssp_path("rig"), "--stop-time", 0.01, *args, check=False)
@@ -422,3 +423,17 @@ def test_inspect_json_lists_components_variables_and_connections():
     x = next(v for v in cylinder["variables"] if v["name"] == "x")
     assert x["causality"] == "output" and x["unit"] == "m"
     assert any(c["from"] == "cylinder.x" and c["to"] == "controller.x" for c in report["connections"]), report["connections"]
+
+
+def test_the_controller_warns_when_an_internal_reference_leaves_x_ref_in_unused(tmp_path):
+    feed = tmp_path / "ref.csv"
+    feed.write_text("time,controller.x_ref_in\n0,0.05\n0.1,0.08\n")
+    ignored = master("run", ssp_path("rig"), "--stop-time", 0.05, "--input", feed, "--output", tmp_path / "a.csv")
+    assert "x_ref_in changed" in ignored.stderr and "ref_type = 1" in ignored.stderr, ignored.stderr
+    assert ignored.stderr.count("x_ref_in changed") == 1, "once, not every step"
+    out = tmp_path / "b.csv"
+    used = master("run", ssp_path("rig"), "--stop-time", 0.05, "--input", feed, "--param", "controller.ref_type=0",
+                  "--output", out)
+    assert "x_ref_in changed" not in used.stderr
+    r = read_csv(out)
+    assert abs(r["controller.x_ref"][-1] - (0.05 + 0.03 * r["time"][-1] / 0.1)) < 1e-3

@@ -24,6 +24,10 @@ pub struct ControllerFmu {
     /// As set; `omega_d` ≤ 0 stands for 3·omega_p ([`ControllerFmu::params`]).
     params: ControllerParams,
     controller: Option<Controller>,
+    /// x_ref_in at initialization, to warn once when an internal
+    /// reference leaves a changed x_ref_in unused.
+    x_ref_in_at_start: f64,
+    warned_unused_reference: bool,
 }
 
 const ALL_KNOWNS: &[&str] = &[
@@ -174,12 +178,24 @@ impl StaticModel for ControllerFmu {
             ));
         }
         let controller = Controller::new(self.params(), ctx.time, self.x, self.v, self.x_ref_in);
+        self.x_ref_in_at_start = self.x_ref_in;
         self.update_outputs(&controller);
         self.controller = Some(controller);
         Ok(())
     }
 
-    fn do_step(&mut self, t: f64, h: f64, _ctx: &mut Context) -> Result<StepEnd, String> {
+    fn do_step(&mut self, t: f64, h: f64, ctx: &mut Context) -> Result<StepEnd, String> {
+        if self.params.reference != Reference::External
+            && self.x_ref_in != self.x_ref_in_at_start
+            && !self.warned_unused_reference
+        {
+            self.warned_unused_reference = true;
+            ctx.warn(&format!(
+                "x_ref_in changed to {} at t = {t}, but ref_type = {} follows the internal reference; \
+                 set ref_type = 0 to track x_ref_in",
+                self.x_ref_in, self.params.reference as i32
+            ));
+        }
         let sample_time = self.params.sample_time;
         if h / sample_time > MAX_SAMPLES_PER_STEP as f64 || (t + h).abs() / sample_time > MAX_SAMPLE_INDEX {
             return Err(format!(

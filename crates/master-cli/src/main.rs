@@ -27,7 +27,6 @@ use master::Error;
 
 #[derive(Parser)]
 #[command(name = "master", version, about = "Co-simulation master for FMI 2.0 Co-Simulation FMUs and SSP 1.0 systems")]
-#[command(allow_negative_numbers = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -36,6 +35,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a system (.ssp, .ssd) or a single FMU and write the results (CSV or MAT).
+    #[command(allow_negative_numbers = true)]
     Run {
         system: PathBuf,
         /// Stop time [s]; default: the system's DefaultExperiment.
@@ -184,6 +184,11 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
                 .ok_or_else(|| Failure::Usage(format!("--param \"{p}\": expected component.variable=value")))
         })
         .collect::<Result<Vec<_>, _>>()?;
+    for (flag, value) in [("--step", cli.step), ("--stop-time", cli.stop_time), ("--output-interval", cli.output_interval)] {
+        if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(Failure::Usage(format!("{flag} {v}: expected a positive number of seconds")));
+        }
+    }
     let step_timeout = match cli.step_timeout {
         None => None,
         Some(s) if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
