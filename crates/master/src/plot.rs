@@ -65,7 +65,9 @@ impl Plotter {
             if !lo.is_finite() {
                 continue;
             }
-            let pad = ((hi - lo) * 0.05).max(hi.abs().max(1.0) * 1e-9);
+            // A constant still gets a readable range: ±0.1 % of its size.
+            let pad = ((hi - lo) * 0.05).max(hi.abs().max(lo.abs()) * 1e-3).max(1e-12);
+            let (span, size) = (hi - lo + 2.0 * pad, hi.abs().max(lo.abs()));
             let label = unit.as_deref().unwrap_or("1");
             let mut chart = ChartBuilder::on(area)
                 .margin(10)
@@ -77,6 +79,7 @@ impl Plotter {
                 .configure_mesh()
                 .x_desc("time [s]")
                 .y_desc(format!("[{label}]"))
+                .y_label_formatter(&|v| tick_label(*v, span, size))
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|e| fail(&e))?;
@@ -97,6 +100,18 @@ impl Plotter {
                 .map_err(|e| fail(&e))?;
         }
         root.present().map_err(|e| fail(&e))
+    }
+}
+
+/// A tick label with the digits the axis' span needs: scientific for
+/// large or small magnitudes, else fixed.
+fn tick_label(v: f64, span: f64, size: f64) -> String {
+    if size >= 1e5 || size < 1e-3 {
+        let digits = ((size / span).log10().ceil() as usize + 1).clamp(1, 8);
+        format!("{v:.digits$e}")
+    } else {
+        let decimals = (1.0 - span.log10().floor()).clamp(0.0, 8.0) as usize;
+        format!("{v:.decimals$}")
     }
 }
 
