@@ -437,3 +437,28 @@ def test_the_controller_warns_when_an_internal_reference_leaves_x_ref_in_unused(
     assert "x_ref_in changed" not in used.stderr
     r = read_csv(out)
     assert abs(r["controller.x_ref"][-1] - (0.05 + 0.03 * r["time"][-1] / 0.1)) < 1e-3
+
+
+def test_a_linear_transformation_scales_and_offsets_a_connection(tmp_path):
+    chain = write_chain(tmp_path)
+    text = chain.read_text()
+    plain = '<ssd:Connection startElement="first" startConnector="y" endElement="second" endConnector="u"/>'
+    scaled = ('<ssd:Connection startElement="first" startConnector="y" endElement="second" endConnector="u">'
+              '<ssc:LinearTransformation factor="2" offset="0.5"/></ssd:Connection>')
+    assert plain in text
+    chain.write_text(text.replace(plain, scaled))
+    out = tmp_path / "scaled.csv"
+    master("run", chain, "--step", 0.01, "--output-interval", 0.1, "--gauss-seidel", "--output", out)
+    r = read_csv(out)
+    t = r["time"]
+    # second.u = 2·first.y + 0.5, integrated with Gauss-Seidel: t(t + h) + 0.5 t.
+    np.testing.assert_allclose(r["second.y"], t * (t + 0.01) + 0.5 * t, atol=1e-12)
+    shown = master("inspect", chain).stdout
+    assert "first.y -> second.u (times 2, plus 0.5)" in shown, shown
+    for bad, words in [('factor="nan"', "must be finite"), ('factor="two"', '"two" is not a number')]:
+        chain.write_text(text.replace(plain, scaled.replace('factor="2"', bad)))
+        result = master("run", chain, check=False)
+        assert result.returncode == 1 and words in result.stderr, result.stderr
+    chain.write_text(text.replace(plain, scaled.replace("LinearTransformation", "IntegerMappingTransformation")))
+    result = master("run", chain, check=False)
+    assert result.returncode == 1 and "IntegerMappingTransformation) are not supported" in result.stderr, result.stderr

@@ -329,8 +329,14 @@ fn inspect(path: &Path, json: bool) -> Result<(), Error> {
                 })
             })
             .collect();
-        let connections: Vec<serde_json::Value> =
-            sys.connections().into_iter().map(|(from, to)| serde_json::json!({"from": from, "to": to})).collect();
+        let connections: Vec<serde_json::Value> = sys
+            .connections()
+            .into_iter()
+            .map(|(from, to, linear)| match linear {
+                None => serde_json::json!({"from": from, "to": to}),
+                Some((factor, offset)) => serde_json::json!({"from": from, "to": to, "factor": factor, "offset": offset}),
+            })
+            .collect();
         let doc = serde_json::json!({"system": sys.name, "components": components, "connections": connections, "unconnected_inputs": free});
         writeln!(out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default())
     } else {
@@ -367,8 +373,11 @@ fn inspect(path: &Path, json: bool) -> Result<(), Error> {
                 }
             }
             writeln!(out, "connections:")?;
-            for (from, to) in sys.connections() {
-                writeln!(out, "  {from} -> {to}")?;
+            for (from, to, linear) in sys.connections() {
+                match linear {
+                    None => writeln!(out, "  {from} -> {to}")?,
+                    Some((factor, offset)) => writeln!(out, "  {from} -> {to} (times {factor}, plus {offset})")?,
+                }
             }
             writeln!(out, "unconnected inputs: {}", free.join(", "))
         })()

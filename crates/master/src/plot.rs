@@ -106,7 +106,7 @@ impl Plotter {
 /// A tick label with the digits the axis' span needs: scientific for
 /// large or small magnitudes, else fixed.
 fn tick_label(v: f64, span: f64, size: f64) -> String {
-    if size >= 1e5 || size < 1e-3 {
+    if !(1e-3..1e5).contains(&size) {
         let digits = ((size / span).log10().ceil() as usize + 1).clamp(1, 8);
         format!("{v:.digits$e}")
     } else {

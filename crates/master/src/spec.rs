@@ -59,6 +59,8 @@ pub struct ComponentSpec {
 pub struct ConnectionSpec {
     pub from: (String, String),
     pub to: (String, String),
+    /// An SSC LinearTransformation: the input gets factor·output + offset.
+    pub linear: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -98,6 +100,7 @@ const READ: &[&str] = &[
     "Parameter",
     "Connections",
     "Connection",
+    "LinearTransformation",
     "DefaultExperiment",
     "Real",
     "Integer",
@@ -166,7 +169,7 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     if local.starts_with("SignalDictionar") {
                         return Err(Error::new(format!("{}: signal dictionaries are not supported", at())));
                     }
-                    if local.ends_with("Transformation") {
+                    if local.ends_with("Transformation") && !(local == "LinearTransformation" && parent == "Connection") {
                         return Err(Error::new(format!("{}: connection transformations ({local}) are not supported", at())));
                     }
                     if local == "System" && parent == "Elements" {
@@ -327,6 +330,16 @@ struct SsdConnection {
     end_element: Option<String>,
     #[serde(rename = "@endConnector")]
     end_connector: Option<String>,
+    #[serde(rename = "LinearTransformation")]
+    linear: Option<SsdLinear>,
+}
+
+#[derive(Deserialize)]
+struct SsdLinear {
+    #[serde(rename = "@factor")]
+    factor: Option<String>,
+    #[serde(rename = "@offset")]
+    offset: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -471,7 +484,16 @@ impl SystemSpec {
                     "{what}: connection {sc} -> {ec} ends at a system connector, which is not supported"
                 )));
             };
-            spec.connections.push(ConnectionSpec { from: (se, sc), to: (ee, ec) });
+            let linear = match c.linear {
+                None => None,
+                Some(l) => {
+                    let at = format!("{what}: the LinearTransformation of {se}.{sc} -> {ee}.{ec}");
+                    let factor = number(l.factor.as_deref(), &format!("{at}: factor"))?.unwrap_or(1.0);
+                    let offset = number(l.offset.as_deref(), &format!("{at}: offset"))?.unwrap_or(0.0);
+                    Some((factor, offset))
+                }
+            };
+            spec.connections.push(ConnectionSpec { from: (se, sc), to: (ee, ec), linear });
         }
         if let Some(e) = ssd.default_experiment {
             spec.start_time = number(e.start_time.as_deref(), &format!("{what}: DefaultExperiment startTime"))?;
@@ -531,7 +553,10 @@ mod tests {
         assert_eq!(spec.components[0].source, Path::new("/pkg/resources/x.fmu"));
         let bound: Vec<_> = spec.components[0].parameters.iter().map(|p| (p.name.as_str(), p.kind, p.text.as_str())).collect();
         assert_eq!(bound, vec![("k", Kind::Real, "2.5"), ("n", Kind::Integer, "3")]);
-        assert_eq!(spec.connections, vec![ConnectionSpec { from: ("a".into(), "y".into()), to: ("b".into(), "u".into()) }]);
+        assert_eq!(
+            spec.connections,
+            vec![ConnectionSpec { from: ("a".into(), "y".into()), to: ("b".into(), "u".into()), linear: None }]
+        );
         assert_eq!((spec.stop_time, spec.step, spec.scheme), (Some(4.0), Some(1e-3), Some(Scheme::GaussSeidel)));
     }
 

@@ -69,6 +69,19 @@ struct Link {
     to: usize,
     to_vr: u32,
     to_kind: Kind,
+    /// The input gets factor·output + offset (SSC LinearTransformation).
+    linear: Option<(f64, f64)>,
+}
+
+/// A connection by name: output, input, LinearTransformation (factor, offset).
+pub type ConnectionView = (String, String, Option<(f64, f64)>);
+
+/// What a connection with `linear` delivers for `value`.
+fn transformed(linear: Option<(f64, f64)>, value: f64) -> f64 {
+    match linear {
+        Some((factor, offset)) => factor * value + offset,
+        None => value,
+    }
 }
 
 /// What a system proposes for a run when the user says nothing.
@@ -159,6 +172,8 @@ struct Plan {
     /// `values` slot feeds each.
     writes: Vec<(usize, Vec<u32>, Vec<usize>)>,
     values: Vec<f64>,
+    /// Per slot: the link's LinearTransformation, if any.
+    linear: Vec<Option<(f64, f64)>>,
     read_buffer: Vec<f64>,
     write_buffer: Vec<f64>,
     /// Links that are not Real, propagated one by one, and their values.
@@ -189,6 +204,7 @@ impl Plan {
                 }
                 None => plan.writes.push((l.to, vec![l.to_vr], vec![slot])),
             }
+            plan.linear.push(l.linear);
             slot += 1;
         }
         plan.values = vec![0.0; slot];
@@ -326,6 +342,16 @@ impl System {
             if out.kind() == Kind::String || inp.kind() == Kind::String {
                 return Err(Error::new(format!("{text}: String connections are not supported (only Real, Integer and Boolean)")));
             }
+            if let Some((factor, offset)) = conn.linear {
+                if out.kind() != Kind::Real || inp.kind() != Kind::Real {
+                    return Err(Error::new(format!("{text}: a LinearTransformation needs a Real output and a Real input")));
+                }
+                if !(factor.is_finite() && offset.is_finite()) {
+                    return Err(Error::new(format!(
+                        "{text}: LinearTransformation factor {factor} and offset {offset} must be finite"
+                    )));
+                }
+            }
             let link = Link {
                 from,
                 from_vr: out.value_reference,
@@ -333,6 +359,7 @@ impl System {
                 to,
                 to_vr: inp.value_reference,
                 to_kind: inp.kind(),
+                linear: conn.linear,
             };
             if system.links.iter().any(|l| l.to == to && l.to_vr == link.to_vr) {
                 return Err(Error::new(format!("{text}: {ee}.{ec} is already fed by another connection")));
@@ -418,14 +445,14 @@ impl System {
         Ok(Binding { component: k, name: target.to_string(), vr: v.value_reference, value })
     }
 
-    /// Every connection as ("from.output", "to.input").
-    pub fn connections(&self) -> Vec<(String, String)> {
+    /// Every connection as ("from.output", "to.input", its LinearTransformation's factor and offset).
+    pub fn connections(&self) -> Vec<ConnectionView> {
         let name = |k: usize, vr: u32, causality: &str| {
             let c = &self.components[k];
             let v = c.instance.fmu.description.with_causality(causality).find(|v| v.value_reference == vr);
             format!("{}.{}", c.name, v.map_or("?", |v| v.name.as_str()))
         };
-        self.links.iter().map(|l| (name(l.from, l.from_vr, "output"), name(l.to, l.to_vr, "input"))).collect()
+        self.links.iter().map(|l| (name(l.from, l.from_vr, "output"), name(l.to, l.to_vr, "input"), l.linear)).collect()
     }
 
     /// Inputs that no connection feeds, as "component.variable".
@@ -467,7 +494,7 @@ impl System {
     fn propagate_measured(&self) -> Result<f64, CallError> {
         let mut values = Vec::with_capacity(self.links.len());
         for l in &self.links {
-            values.push(self.components[l.from].instance.get_number(l.from_vr, l.from_kind)?);
+            values.push(transformed(l.linear, self.components[l.from].instance.get_number(l.from_vr, l.from_kind)?));
         }
         let mut change: f64 = 0.0;
         for (l, value) in self.links.iter().zip(values) {
@@ -483,7 +510,7 @@ impl System {
 
     /// The plan's connections, batched: reads all sources first, then sets.
     fn run_plan(&self, plan: &mut Plan) -> Result<(), CallError> {
-        let Plan { reads, writes, values, read_buffer, write_buffer, others, other_values } = plan;
+        let Plan { reads, writes, values, linear, read_buffer, write_buffer, others, other_values } = plan;
         let check = !self.allow_nonfinite.get();
         for (component, vrs, slots) in reads.iter() {
             let out = &mut read_buffer[..vrs.len()];
@@ -503,7 +530,7 @@ impl System {
         for (component, vrs, slots) in writes.iter() {
             let input = &mut write_buffer[..vrs.len()];
             for (x, slot) in input.iter_mut().zip(slots) {
-                *x = values[*slot];
+                *x = transformed(linear[*slot], values[*slot]);
             }
             self.components[*component].instance.set_real(vrs, input)?;
         }
