@@ -404,7 +404,7 @@ def test_record_and_output_interval_choose_the_columns_and_rows(tmp_path):
     (["--record", "nothing.*"], "matches no output"),
     (["--output", "r.txt"], "give a .csv or a .mat file"),
     (["--log-level", "loud"], "possible values"),
-    (["--step", "-1"], "--step -1: expected a positive number"),
+    (["--step", "-1"], "--step -1: expected a finite positive number"),
 ])
 def test_bad_run_arguments_are_usage_errors(tmp_path, args, words):
     result = master("run", ssp_path("rig"), "--stop-time", 0.01, *args, check=False)
@@ -462,3 +462,25 @@ def test_a_linear_transformation_scales_and_offsets_a_connection(tmp_path):
     chain.write_text(text.replace(plain, scaled.replace("LinearTransformation", "IntegerMappingTransformation")))
     result = master("run", chain, check=False)
     assert result.returncode == 1 and "IntegerMappingTransformation) are not supported" in result.stderr, result.stderr
+
+
+def test_the_fmi_call_trace_and_the_log_file(tmp_path):
+    log = tmp_path / "run.log"
+    result = master("run", COUNTER, "--stop-time", 0.05, "--step", 0.01, "--trace-fmi-calls", "--log-file", log,
+                    "--output", tmp_path / "c.csv")
+    assert "fmi2" not in result.stderr, "the trace goes into the log file"
+    lines = log.read_text().splitlines()
+    calls = [line.split("(")[0].split("] ")[1] for line in lines]
+    assert calls[:4] == ["fmi2Instantiate", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
+                         "fmi2ExitInitializationMode"], calls
+    assert calls.count("fmi2DoStep") == 5 and calls[-2:] == ["fmi2Terminate", "fmi2FreeInstance"]
+    assert "[counter] fmi2DoStep(currentCommunicationPoint = 0.04, communicationStepSize = 0.01" in log.read_text()
+    # Echoed FMU messages go to the file too, at the level asked for.
+    feed = tmp_path / "ref.csv"
+    feed.write_text("time,controller.x_ref_in\n0,0.05\n0.1,0.08\n")
+    result = master("run", ssp_path("rig"), "--stop-time", 0.01, "--input", feed, "--log-file", log,
+                    "--output", tmp_path / "r.csv")
+    assert "x_ref_in changed" not in result.stderr and "[controller] Warning" in log.read_text()
+    quiet = master("run", ssp_path("rig"), "--stop-time", 0.01, "--input", feed, "--log-level", "error",
+                   "--output", tmp_path / "r.csv")
+    assert "x_ref_in changed" not in quiet.stderr

@@ -36,61 +36,7 @@ struct Cli {
 enum Command {
     /// Simulate a system (.ssp, .ssd) or a single FMU and write the results (CSV or MAT).
     #[command(allow_negative_numbers = true)]
-    Run {
-        system: PathBuf,
-        /// Stop time [s]; default: the system's DefaultExperiment.
-        #[arg(long)]
-        stop_time: Option<f64>,
-        /// Communication step [s]; default: the SSD's org.fmimaster.run
-        /// annotation, else the smallest DefaultExperiment stepSize of the FMUs.
-        #[arg(long)]
-        step: Option<f64>,
-        /// Set a parameter before initialization: component.variable=value.
-        #[arg(long = "param", value_name = "COMPONENT.VARIABLE=VALUE")]
-        params: Vec<String>,
-        /// Feed unconnected inputs from a CSV (time, component.variable...).
-        #[arg(long)]
-        input: Option<PathBuf>,
-        /// Results file, .csv or .mat (MAT-file version 4); default:
-        /// results/<system name>.csv.
-        #[arg(long)]
-        output: Option<PathBuf>,
-        /// Record only the outputs that match (a shell glob on
-        /// component.variable; repeatable); default: every output.
-        #[arg(long = "record", value_name = "PATTERN")]
-        record: Vec<String>,
-        /// Echo FMU messages of this status and worse: error, warning
-        /// (default), info (every message), debug (info, and the FMUs' debug logging on).
-        #[arg(long, value_parser = ["error", "warning", "info", "debug"])]
-        log_level: Option<String>,
-        /// Time between result rows [s]; default: every step.
-        #[arg(long)]
-        output_interval: Option<f64>,
-        /// Draw the outputs into a PNG, one panel per unit.
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// The variables --plot draws (comma-separated); default: every output.
-        #[arg(long, value_delimiter = ',')]
-        plot_vars: Option<Vec<String>>,
-        /// Step in the order of the connection graph instead of Jacobi.
-        #[arg(long)]
-        gauss_seidel: bool,
-        /// Step the instances of a Jacobi step on this many threads (results
-        /// bitwise the same as serial; pays only for costly doSteps).
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
-        threads: u32,
-        /// The same as --log-level debug.
-        #[arg(long)]
-        debug_logging: bool,
-        /// Go on when an FMU returns NaN or an infinity (by default the run
-        /// stops with an error naming the instance, variable and time).
-        #[arg(long)]
-        allow_nonfinite: bool,
-        /// End the run when one doStep takes longer than this [s], keeping
-        /// every row so far (exit status 1).
-        #[arg(long, value_name = "SECONDS")]
-        step_timeout: Option<f64>,
-    },
+    Run(Box<RunArgs>),
     /// List the components (FMU, version, GUID), their variables (causality,
     /// type, unit, start, bound value), the connections and the unconnected inputs.
     Inspect {
@@ -186,7 +132,7 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
         .collect::<Result<Vec<_>, _>>()?;
     for (flag, value) in [("--step", cli.step), ("--stop-time", cli.stop_time), ("--output-interval", cli.output_interval)] {
         if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(Failure::Usage(format!("{flag} {v}: expected a positive number of seconds")));
+            return Err(Failure::Usage(format!("{flag} {v}: expected a finite positive number of seconds")));
         }
     }
     let step_timeout = match cli.step_timeout {
@@ -198,7 +144,14 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
     if let Some(e) = extension.as_deref().filter(|e| *e != "csv" && *e != "mat") {
         return Err(Failure::Usage(format!("--output: \".{e}\" is not a results format; give a .csv or a .mat file")));
     }
-    let system = System::load(&cli.system, debug, echo_from)?;
+    let file = match &cli.log_file {
+        None => None,
+        Some(path) => Some(std::sync::Mutex::new(std::io::BufWriter::new(
+            std::fs::File::create(path).map_err(|e| Failure::Usage(format!("--log-file {}: {e}", path.display())))?,
+        ))),
+    };
+    let echo = master::instance::Echo { from: echo_from, trace: cli.trace_fmi_calls, file };
+    let system = System::load_with(&cli.system, debug, master::instance::Logging::Echo(std::sync::Arc::new(echo)))?;
     let settings = Settings {
         stop_time: cli.stop_time,
         step: cli.step,
@@ -274,22 +227,66 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
     })
 }
 
+#[derive(clap::Args)]
 struct RunArgs {
     system: PathBuf,
+    /// Stop time [s]; default: the system's DefaultExperiment.
+    #[arg(long)]
     stop_time: Option<f64>,
+    /// Communication step [s]; default: the SSD's org.fmimaster.run
+    /// annotation, else the smallest DefaultExperiment stepSize of the FMUs.
+    #[arg(long)]
     step: Option<f64>,
+    /// Set a parameter before initialization: component.variable=value.
+    #[arg(long = "param", value_name = "COMPONENT.VARIABLE=VALUE")]
     params: Vec<String>,
+    /// Feed unconnected inputs from a CSV (time, component.variable...).
+    #[arg(long)]
     input: Option<PathBuf>,
+    /// Results file, .csv or .mat (MAT-file version 4); default:
+    /// results/<system name>.csv.
+    #[arg(long)]
     output: Option<PathBuf>,
-    output_interval: Option<f64>,
-    plot: Option<PathBuf>,
-    plot_vars: Option<Vec<String>>,
+    /// Record only the outputs that match (a shell glob on
+    /// component.variable; repeatable); default: every output.
+    #[arg(long = "record", value_name = "PATTERN")]
     record: Vec<String>,
+    /// Echo FMU messages of this status and worse: error, warning
+    /// (default), info (every message), debug (info, and the FMUs' debug logging on).
+    #[arg(long, value_parser = ["error", "warning", "info", "debug"])]
     log_level: Option<String>,
+    /// Write the echoed messages (and the call trace) into this file instead of stderr.
+    #[arg(long, value_name = "FILE")]
+    log_file: Option<PathBuf>,
+    /// Log every fmi2 call with its arguments and status, as fmusim's --log-fmi-calls.
+    #[arg(long)]
+    trace_fmi_calls: bool,
+    /// Time between result rows [s]; default: every step.
+    #[arg(long)]
+    output_interval: Option<f64>,
+    /// Draw the outputs into a PNG, one panel per unit.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// The variables --plot draws (comma-separated); default: every output.
+    #[arg(long, value_delimiter = ',')]
+    plot_vars: Option<Vec<String>>,
+    /// Step in the order of the connection graph instead of Jacobi.
+    #[arg(long)]
     gauss_seidel: bool,
+    /// Step the instances of a Jacobi step on this many threads (results
+    /// bitwise the same as serial; pays only for costly doSteps).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
     threads: u32,
+    /// The same as --log-level debug.
+    #[arg(long)]
     debug_logging: bool,
+    /// Go on when an FMU returns NaN or an infinity (by default the run
+    /// stops with an error naming the instance, variable and time).
+    #[arg(long)]
     allow_nonfinite: bool,
+    /// End the run when one doStep takes longer than this [s], keeping
+    /// every row so far (exit status 1).
+    #[arg(long, value_name = "SECONDS")]
     step_timeout: Option<f64>,
 }
 
@@ -451,41 +448,7 @@ fn pack(system: &Path, out: &Path, engine: Option<PathBuf>) -> Result<(), Error>
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Run {
-            system,
-            stop_time,
-            step,
-            params,
-            input,
-            output,
-            output_interval,
-            plot,
-            plot_vars,
-            record,
-            log_level,
-            gauss_seidel,
-            threads,
-            debug_logging,
-            allow_nonfinite,
-            step_timeout,
-        } => run(RunArgs {
-            system,
-            stop_time,
-            step,
-            params,
-            input,
-            output,
-            output_interval,
-            plot,
-            plot_vars,
-            record,
-            log_level,
-            gauss_seidel,
-            threads,
-            debug_logging,
-            allow_nonfinite,
-            step_timeout,
-        }),
+        Command::Run(args) => run(*args),
         Command::Inspect { system, json } => inspect(&system, json).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
         Command::Pack { system, out, engine } => pack(&system, &out, engine).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
     };

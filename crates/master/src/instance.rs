@@ -30,10 +30,39 @@ pub fn status_name(status: RawStatus) -> String {
 /// Where an instance's messages go besides the error reports.
 #[derive(Clone)]
 pub enum Logging {
-    /// To stderr, from this status up.
-    Echo(RawStatus),
+    /// Printed, from a status up.
+    Echo(Arc<Echo>),
     /// Into a queue the owner drains (a packed system relays them).
     Relay(Arc<Mutex<Vec<Relayed>>>),
+}
+
+/// Where echoed messages and the fmi2 call trace are written.
+pub struct Echo {
+    /// The least status echoed.
+    pub from: RawStatus,
+    /// Also every fmi2 call with its arguments and status.
+    pub trace: bool,
+    /// Instead of stderr.
+    pub file: Option<Mutex<std::io::BufWriter<std::fs::File>>>,
+}
+
+impl Echo {
+    /// Messages of `from` and worse to stderr, no trace.
+    pub fn stderr(from: RawStatus) -> Logging {
+        Logging::Echo(Arc::new(Echo { from, trace: false, file: None }))
+    }
+
+    fn line(&self, text: std::fmt::Arguments) {
+        use std::io::Write;
+        match &self.file {
+            Some(file) => {
+                if let Ok(mut file) = file.lock() {
+                    let _ = writeln!(file, "{text}");
+                }
+            }
+            None => eprintln!("{text}"),
+        }
+    }
 }
 
 /// A message kept for relaying.
@@ -97,7 +126,9 @@ pub unsafe extern "C" fn master_log_message(
             return;
         };
         match &env.logging {
-            Logging::Echo(from) if status >= *from => eprintln!("[{}] {} {category}: {message}", env.name, status_name(status)),
+            Logging::Echo(echo) if status >= echo.from => {
+                echo.line(format_args!("[{}] {} {category}: {message}", env.name, status_name(status)))
+            }
             Logging::Echo(_) => {}
             Logging::Relay(queue) => {
                 if let Ok(mut queue) = queue.lock() {
@@ -181,6 +212,14 @@ impl Instance {
             )
         };
         let mut instance = Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string() };
+        if let Logging::Echo(echo) = &instance.env.logging {
+            if echo.trace {
+                let outcome = if instance.component.is_null() { "NULL" } else { "an instance" };
+                echo.line(format_args!(
+                    "[{name}] fmi2Instantiate(instanceName = {name:?}, fmuType = fmi2CoSimulation, visible = false, loggingOn = {logging_on}) -> {outcome}"
+                ));
+            }
+        }
         if instance.component.is_null() {
             let detail = instance.last_message().map(|m| format!(": {m}")).unwrap_or_default();
             instance.component = std::ptr::null_mut();
@@ -195,6 +234,16 @@ impl Instance {
 
     /// OK and Warning pass; anything else, an undefined status included, fails.
     fn check(&self, function: &'static str, status: RawStatus) -> Result<(), CallError> {
+        self.check_with(function, status, String::new)
+    }
+
+    /// [`Instance::check`], tracing the call with `args` when asked to.
+    fn check_with(&self, function: &'static str, status: RawStatus, args: impl FnOnce() -> String) -> Result<(), CallError> {
+        if let Logging::Echo(echo) = &self.env.logging {
+            if echo.trace {
+                echo.line(format_args!("[{}] {function}({}) -> {}", self.name, args(), status_name(status)));
+            }
+        }
         match Status::from_raw(status) {
             Some(Status::Ok | Status::Warning) => Ok(()),
             _ => Err(CallError { instance: self.name.clone(), function, status, message: self.last_message() }),
@@ -209,8 +258,9 @@ impl Instance {
     pub fn setup_experiment(&self, start: f64) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        self.check("fmi2SetupExperiment", unsafe {
-            (f.setup_experiment)(self.component, fmi2_sys::FALSE, 0.0, start, fmi2_sys::FALSE, 0.0)
+        let status = unsafe { (f.setup_experiment)(self.component, fmi2_sys::FALSE, 0.0, start, fmi2_sys::FALSE, 0.0) };
+        self.check_with("fmi2SetupExperiment", status, || {
+            format!("toleranceDefined = false, startTime = {start}, stopTimeDefined = false")
         })
     }
 
@@ -230,14 +280,16 @@ impl Instance {
         assert_eq!(vrs.len(), out.len());
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        self.check("fmi2GetReal", unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) })
+        let status = unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        self.check_with("fmi2GetReal", status, || format!("vr = {vrs:?}, value = {out:?}"))
     }
 
     pub fn set_real(&self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
         assert_eq!(vrs.len(), values.len());
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        self.check("fmi2SetReal", unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) })
+        let status = unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        self.check_with("fmi2SetReal", status, || format!("vr = {vrs:?}, value = {values:?}"))
     }
 
     /// Reads one Real, Integer or Boolean variable as f64 (Booleans as 0/1).
@@ -252,13 +304,15 @@ impl Instance {
             Kind::Integer => {
                 let mut v = [0];
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                self.check("fmi2GetInteger", unsafe { (f.get_integer)(self.component, &vr, 1, v.as_mut_ptr()) })?;
+                let status = unsafe { (f.get_integer)(self.component, &vr, 1, v.as_mut_ptr()) };
+                self.check_with("fmi2GetInteger", status, || format!("vr = [{vr}], value = {v:?}"))?;
                 Ok(v[0] as f64)
             }
             Kind::Boolean => {
                 let mut v = [0];
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                self.check("fmi2GetBoolean", unsafe { (f.get_boolean)(self.component, &vr, 1, v.as_mut_ptr()) })?;
+                let status = unsafe { (f.get_boolean)(self.component, &vr, 1, v.as_mut_ptr()) };
+                self.check_with("fmi2GetBoolean", status, || format!("vr = [{vr}], value = {v:?}"))?;
                 Ok((v[0] != 0) as i32 as f64)
             }
             // System::build refuses String connections and outputs are read as numbers.
@@ -271,12 +325,16 @@ impl Instance {
         let f = &self.fmu.library.functions;
         match value {
             Value::Real(x) => self.set_real(&[vr], &[*x]),
-            // SAFETY: a live instance; buffers of the lengths given (see the note above).
-            Value::Integer(i) => self.check("fmi2SetInteger", unsafe { (f.set_integer)(self.component, &vr, 1, i) }),
+            Value::Integer(i) => {
+                // SAFETY: a live instance; buffers of the lengths given (see the note above).
+                let status = unsafe { (f.set_integer)(self.component, &vr, 1, i) };
+                self.check_with("fmi2SetInteger", status, || format!("vr = [{vr}], value = [{i}]"))
+            }
             Value::Boolean(b) => {
                 let v = *b as c_int;
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                self.check("fmi2SetBoolean", unsafe { (f.set_boolean)(self.component, &vr, 1, &v) })
+                let status = unsafe { (f.set_boolean)(self.component, &vr, 1, &v) };
+                self.check_with("fmi2SetBoolean", status, || format!("vr = [{vr}], value = [{v}]"))
             }
             Value::String(text) => {
                 let s = CString::new(text.as_str()).map_err(|_| CallError {
@@ -287,7 +345,8 @@ impl Instance {
                 })?;
                 let p = s.as_ptr();
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                self.check("fmi2SetString", unsafe { (f.set_string)(self.component, &vr, 1, &p) })
+                let status = unsafe { (f.set_string)(self.component, &vr, 1, &p) };
+                self.check_with("fmi2SetString", status, || format!("vr = [{vr}], value = [{text:?}]"))
             }
         }
     }
@@ -307,6 +366,9 @@ impl Instance {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
         let status = unsafe { (f.do_step)(self.component, t, h, fmi2_sys::TRUE) };
+        let checked = self.check_with("fmi2DoStep", status, || {
+            format!("currentCommunicationPoint = {t}, communicationStepSize = {h}, noSetFMUStatePriorToCurrentPoint = true")
+        });
         if Status::from_raw(status) == Some(Status::Discard) {
             let mut terminated = fmi2_sys::FALSE;
             // SAFETY: a live instance; buffers of the lengths given (see the note above).
@@ -315,7 +377,7 @@ impl Instance {
                 return Ok(Step::Terminated);
             }
         }
-        self.check("fmi2DoStep", status).map(|_| Step::Done)
+        checked.map(|_| Step::Done)
     }
 
     pub fn terminate(&self) -> Result<(), CallError> {
@@ -332,7 +394,8 @@ impl Instance {
         self.check("fmi2GetFMUstate", unsafe { (f.get_fmu_state)(self.component, &mut state) })?;
         let mut size = 0usize;
         // SAFETY: a live instance and the state it just gave.
-        let sized = self.check("fmi2SerializedFMUstateSize", unsafe { (f.serialized_fmu_state_size)(self.component, state, &mut size) });
+        let status = unsafe { (f.serialized_fmu_state_size)(self.component, state, &mut size) };
+        let sized = self.check("fmi2SerializedFMUstateSize", status);
         let mut bytes = vec![0u8; if sized.is_ok() { size } else { 0 }];
         let written = sized.and_then(|()| {
             // SAFETY: `bytes` holds the `size` bytes the FMU asked for.
@@ -361,8 +424,12 @@ impl Instance {
     pub fn take_state(&self, state: ReadState, set: bool) -> Result<(), CallError> {
         let mut state = state.0;
         let f = &self.fmu.library.functions;
-        // SAFETY: a live instance and a state it made.
-        let result = if set { self.check("fmi2SetFMUstate", unsafe { (f.set_fmu_state)(self.component, state) }) } else { Ok(()) };
+        let result = if set {
+            // SAFETY: a live instance and a state it made.
+            self.check("fmi2SetFMUstate", unsafe { (f.set_fmu_state)(self.component, state) })
+        } else {
+            Ok(())
+        };
         // SAFETY: the state came from this instance and is freed once.
         let _ = unsafe { (f.free_fmu_state)(self.component, &mut state) };
         result
@@ -388,6 +455,11 @@ impl Drop for Instance {
         if !self.component.is_null() {
             // SAFETY: a live instance of this library, freed once.
             unsafe { (self.fmu.library.functions.free_instance)(self.component) };
+            if let Logging::Echo(echo) = &self.env.logging {
+                if echo.trace {
+                    echo.line(format_args!("[{}] fmi2FreeInstance()", self.name));
+                }
+            }
         }
     }
 }

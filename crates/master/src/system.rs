@@ -220,7 +220,7 @@ impl System {
     /// one, named after its modelIdentifier). FMU messages at `echo_from`
     /// (an fmi2Status) or worse go to stderr.
     pub fn load(path: &Path, logging_on: bool, echo_from: i32) -> Result<System, Error> {
-        Self::load_with(path, logging_on, Logging::Echo(echo_from))
+        Self::load_with(path, logging_on, crate::instance::Echo::stderr(echo_from))
     }
 
     /// Loads `path` with every FMU message kept in `queue` instead of printed.
@@ -228,7 +228,8 @@ impl System {
         Self::load_with(path, logging_on, Logging::Relay(queue))
     }
 
-    fn load_with(path: &Path, logging_on: bool, logging: Logging) -> Result<System, Error> {
+    /// Loads `path` with FMU messages (and the call trace) going where `logging` says.
+    pub fn load_with(path: &Path, logging_on: bool, logging: Logging) -> Result<System, Error> {
         let what = path.display().to_string();
         let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let budget = Budget::new();
