@@ -484,3 +484,25 @@ def test_the_fmi_call_trace_and_the_log_file(tmp_path):
     quiet = master("run", ssp_path("rig"), "--stop-time", 0.01, "--input", feed, "--log-level", "error",
                    "--output", tmp_path / "r.csv")
     assert "x_ref_in changed" not in quiet.stderr
+
+
+def test_a_model_description_that_breaks_fmi_rules_is_refused_with_every_problem(tmp_path):
+    def spoil(info, data):
+        if info.filename == "modelDescription.xml":
+            text = data.decode()
+            text = text.replace('causality="output"', 'causality="ouput"', 1)
+            text = text.replace('name="Cd"', 'name="T"', 1)
+            text = text.replace('<Real unit="A" start="0.5"/>', '<Real unit="A"/>', 1)
+            data = text.encode()
+        return [(info, data)]
+
+    bad = rebuilt(tmp_path, "bad.fmu", spoil)
+    text = zipfile.ZipFile(bad).read("modelDescription.xml").decode()
+    assert 'causality="ouput"' in text
+    result = master("run", bad, "--stop-time", 0.01, check=False)
+    assert result.returncode == 1, result.stderr
+    assert "breaks FMI 2.0's rules" in result.stderr
+    assert 'causality "ouput" is not one of' in result.stderr
+    assert 'variable "T" is declared twice' in result.stderr
+    assert 'variable "i" needs a start value (input' in result.stderr
+    assert "(3 problems)" in result.stderr, result.stderr

@@ -69,6 +69,8 @@ pub struct ScalarVariable {
     pub causality: Option<String>,
     #[serde(rename = "@variability", default)]
     pub variability: Option<String>,
+    #[serde(rename = "@initial", default)]
+    pub initial: Option<String>,
     #[serde(rename = "@description", default)]
     pub description: Option<String>,
     #[serde(rename = "Real")]
@@ -147,6 +149,101 @@ impl ModelDescription {
 
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
         self.model_variables.variables.iter().find(|v| v.name == name)
+    }
+
+    /// Every break of FMI 2.0's rules for the variables (§2.2.7) that needs
+    /// no schema: unique names, one type element each, known causality,
+    /// variability and initial, their allowed combinations, and where a
+    /// start value must or must not be.
+    pub fn problems(&self) -> Vec<String> {
+        const CAUSALITIES: [&str; 6] = ["parameter", "calculatedParameter", "input", "output", "local", "independent"];
+        const VARIABILITIES: [&str; 5] = ["constant", "fixed", "tunable", "discrete", "continuous"];
+        let mut problems = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        let mut independents = 0;
+        for v in &self.model_variables.variables {
+            let at = format!("variable \"{}\"", v.name);
+            if !seen.insert(v.name.as_str()) {
+                problems.push(format!("{at} is declared twice"));
+            }
+            let types = [&v.real, &v.integer, &v.enumeration, &v.boolean, &v.string].iter().filter(|t| t.is_some()).count();
+            if types != 1 {
+                problems.push(format!(
+                    "{at} has {types} type elements; FMI 2.0 needs exactly one of Real, Integer, Enumeration, Boolean, String"
+                ));
+            }
+            let causality = v.causality();
+            let variability = v.variability.as_deref().unwrap_or("continuous");
+            if !CAUSALITIES.contains(&causality) {
+                problems.push(format!("{at}: causality \"{causality}\" is not one of {}", CAUSALITIES.join(", ")));
+                continue;
+            }
+            if !VARIABILITIES.contains(&variability) {
+                problems.push(format!("{at}: variability \"{variability}\" is not one of {}", VARIABILITIES.join(", ")));
+                continue;
+            }
+            if causality == "independent" {
+                independents += 1;
+            }
+            let pair = format!("{at}: variability \"{variability}\" with causality \"{causality}\"");
+            // FMI 2.0 Table 2.2.7: the allowed initial values per combination (cases A to E).
+            let allowed: &[&str] = match (variability, causality) {
+                ("constant", "output" | "local") | ("fixed" | "tunable", "parameter") => &["exact"],
+                ("fixed" | "tunable", "calculatedParameter" | "local") => &["approx", "calculated"],
+                ("discrete" | "continuous", "output" | "local") => &["exact", "approx", "calculated"],
+                ("discrete" | "continuous", "input") | ("continuous", "independent") => &[],
+                ("constant", _) => {
+                    problems.push(format!("{pair} is not allowed: a constant has a value; parameters and inputs are set"));
+                    continue;
+                }
+                ("discrete" | "continuous", _) => {
+                    problems.push(format!("{pair} is not allowed: parameters are fixed or tunable"));
+                    continue;
+                }
+                _ => {
+                    problems.push(format!("{pair} is not allowed (FMI 2.0, section 2.2.7)"));
+                    continue;
+                }
+            };
+            if variability == "continuous" && v.kind() != Kind::Real {
+                problems.push(format!("{at}: only Real variables can be continuous (the default variability)"));
+            }
+            let default = match allowed {
+                [] => None,
+                [only] => Some(*only),
+                _ => Some("calculated"),
+            };
+            let initial = match v.initial.as_deref() {
+                None => default,
+                Some(i) if allowed.contains(&i) => Some(i),
+                Some(i) => {
+                    problems.push(format!(
+                        "{pair}: initial \"{i}\" is not allowed{}",
+                        if allowed.is_empty() { String::new() } else { format!(" (only {})", allowed.join(", ")) }
+                    ));
+                    continue;
+                }
+            };
+            let needs_start = causality == "input" || matches!(initial, Some("exact" | "approx"));
+            match (needs_start, v.start().is_some()) {
+                (true, false) => {
+                    problems.push(format!("{at} needs a start value ({causality}, initial {})", initial.unwrap_or("none")))
+                }
+                (false, true) => problems.push(format!(
+                    "{at} must not have a start value ({})",
+                    if causality == "independent" {
+                        "the independent variable".to_string()
+                    } else {
+                        "initial calculated".to_string()
+                    }
+                )),
+                _ => {}
+            }
+        }
+        if independents > 1 {
+            problems.push(format!("{independents} variables have causality \"independent\"; FMI 2.0 allows at most one"));
+        }
+        problems
     }
 
     pub fn with_causality<'a>(&'a self, causality: &'a str) -> impl Iterator<Item = &'a ScalarVariable> + 'a {
@@ -244,6 +341,15 @@ impl Fmu {
         if description.fmi_version != "2.0" {
             return Err(Error::new(format!("{what} is an FMI {} FMU; this master runs FMI 2.0", description.fmi_version)));
         }
+        let problems = description.problems();
+        if !problems.is_empty() {
+            return Err(Error::new(format!(
+                "{what}: the modelDescription breaks FMI 2.0's rules ({} problem{}):\n  {}",
+                problems.len(),
+                if problems.len() == 1 { "" } else { "s" },
+                problems.join("\n  ")
+            )));
+        }
         let Some(cs) = &description.co_simulation else {
             return Err(Error::new(format!("{what} is not a Co-Simulation FMU (no <CoSimulation> element)")));
         };
@@ -297,5 +403,44 @@ mod tests {
         assert_eq!(md.model_variables.variables[0].kind(), Kind::Real);
         assert_eq!(md.model_variables.variables[1].value_reference, 4);
         assert!(md.model_variables.variables[1].is_parameter());
+    }
+
+    #[test]
+    fn the_variable_rules_of_fmi_2_are_checked() {
+        let variable = |attributes: &str, element: &str| {
+            let xml = format!(
+                r#"<fmiModelDescription fmiVersion="2.0" modelName="m" guid="g"><ModelVariables>
+                   <ScalarVariable name="v" valueReference="1" {attributes}>{element}</ScalarVariable>
+                   </ModelVariables></fmiModelDescription>"#
+            );
+            ModelDescription::parse(&xml).unwrap().problems()
+        };
+        let fine = [
+            (r#"causality="output""#, "<Real/>"),
+            (r#"causality="parameter" variability="tunable""#, r#"<Real start="1"/>"#),
+            (r#"causality="calculatedParameter" variability="fixed""#, "<Real/>"),
+            (r#"causality="output" variability="constant""#, r#"<Integer start="3"/>"#),
+            (r#"causality="input" variability="discrete""#, r#"<Boolean start="true"/>"#),
+            (r#"causality="local" initial="exact""#, r#"<Real start="0"/>"#),
+        ];
+        for (attributes, element) in fine {
+            assert_eq!(variable(attributes, element), Vec::<String>::new(), "{attributes} {element}");
+        }
+        let broken = [
+            (r#"causality="parameter" variability="constant""#, r#"<Real start="1"/>"#, "is not allowed"),
+            (r#"causality="parameter" variability="continuous""#, r#"<Real start="1"/>"#, "parameters are fixed or tunable"),
+            (r#"causality="input" variability="fixed""#, r#"<Real start="1"/>"#, "is not allowed"),
+            (r#"causality="output""#, "<Integer/>", "only Real variables can be continuous"),
+            (r#"causality="calculatedParameter" variability="fixed""#, r#"<Real start="1"/>"#, "must not have a start"),
+            (r#"causality="parameter" variability="fixed""#, "<Real/>", "needs a start value"),
+            (r#"causality="input" initial="exact""#, r#"<Real start="1"/>"#, "initial \"exact\" is not allowed"),
+            (r#"causality="independent""#, r#"<Real start="0"/>"#, "must not have a start"),
+            (r#"causality="ouput""#, "<Real/>", "is not one of"),
+            (r#"causality="output""#, "", "0 type elements"),
+        ];
+        for (attributes, element, words) in broken {
+            let problems = variable(attributes, element);
+            assert!(problems.iter().any(|p| p.contains(words)), "{attributes} {element}: {problems:?}");
+        }
     }
 }
