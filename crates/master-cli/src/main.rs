@@ -11,6 +11,8 @@
 //! Exit status: 0 success, 1 a failed run or a bad model or system, 2 a
 //! usage error.
 
+mod study;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -45,6 +47,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a parameter study (a TOML study file) into DIR/results.csv.
+    Study(study::StudyArgs),
     /// Pack a system (.ssp or .ssd) of FMI 2.0 CS FMUs into one FMI 2.0 CS FMU.
     Pack {
         system: PathBuf,
@@ -450,6 +454,9 @@ fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(args) => run(*args),
         Command::Inspect { system, json } => inspect(&system, json).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
+        Command::Study(args) => {
+            study::study(args).map(|all| if all { ExitCode::SUCCESS } else { ExitCode::FAILURE }).map_err(Failure::Run)
+        }
         Command::Pack { system, out, engine } => pack(&system, &out, engine).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
     };
     result.unwrap_or_else(|failure| match failure {

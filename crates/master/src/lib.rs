@@ -16,6 +16,7 @@ pub mod plot;
 pub mod results;
 pub mod run;
 pub mod spec;
+pub mod study;
 pub mod system;
 pub mod value;
 
