@@ -150,3 +150,12 @@ def test_a_broken_study_file_says_what_is_wrong(tmp_path):
     result = master("study", path, "--out", tmp_path / "o", check=False)
     table = rows(tmp_path / "o" / "results.csv")
     assert result.returncode == 1 and table[0]["status"] == "failed" and "cylinder.nothing" in table[0]["error"]
+
+
+def test_the_readme_tube_sweep_runs(tmp_path):
+    from conftest import REPO
+
+    master("study", REPO / "examples" / "tube_sweep.toml", "--out", tmp_path)
+    table = rows(tmp_path / "results.csv")
+    assert len(table) == 36 and all(r["status"] == "ok" for r in table)
+    assert float(table[-1]["tube_a.length"]) == 5.0
