@@ -83,19 +83,8 @@ pub fn study(args: StudyArgs) -> Result<bool, Error> {
     let mut failed = 0;
     let began = std::time::Instant::now();
     run_study(&study, first..total, jobs, series.as_deref(), |k, outcome| {
-        let mut row = vec![k.to_string()];
-        row.extend(study.cases[k].iter().cloned());
-        match outcome {
-            Ok(values) => {
-                row.extend(values.iter().map(|v| v.to_string()));
-                row.extend(["ok".to_string(), String::new()]);
-            }
-            Err(e) => {
-                failed += 1;
-                row.extend(study.metrics.iter().map(|_| String::new()));
-                row.extend(["failed".to_string(), e.clone()]);
-            }
-        }
+        let row = study.row(k, outcome);
+        failed += outcome.is_err() as usize;
         writer.write_record(&row).and_then(|()| writer.flush().map_err(csv::Error::from)).map_err(|e| write_error(&e))?;
         bar.inc(1);
         Ok(())

@@ -129,9 +129,14 @@ impl Study {
     /// Reads a study file; its `system` is relative to the file.
     pub fn from_file(path: &Path) -> Result<Study, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::new(format!("cannot read {}: {e}", path.display())))?;
-        let mut study = Study::parse(&text, &path.display().to_string())?;
+        Study::parse_in(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
+    }
+
+    /// Reads a study from TOML text whose `system` is relative to `base`.
+    pub fn parse_in(text: &str, what: &str, base: &Path) -> Result<Study, Error> {
+        let mut study = Study::parse(text, what)?;
         if study.system.is_relative() {
-            study.system = path.parent().unwrap_or(Path::new(".")).join(&study.system);
+            study.system = base.join(&study.system);
         }
         Ok(study)
     }
@@ -207,6 +212,23 @@ impl Study {
             parameters.push((target.clone(), case[at].clone()));
         }
         parameters
+    }
+
+    /// Case `k`'s row of the results table, under [`Study::header`].
+    pub fn row(&self, k: usize, outcome: &Outcome) -> Vec<String> {
+        let mut row = vec![k.to_string()];
+        row.extend(self.cases[k].iter().cloned());
+        match outcome {
+            Ok(values) => {
+                row.extend(values.iter().map(|v| v.to_string()));
+                row.extend(["ok".to_string(), String::new()]);
+            }
+            Err(e) => {
+                row.extend(self.metrics.iter().map(|_| String::new()));
+                row.extend(["failed".to_string(), e.clone()]);
+            }
+        }
+        row
     }
 
     /// The results table's header.
