@@ -9,7 +9,7 @@ bash tests/venv.sh || exit 1
 bash fmu/build.sh || exit 1
 # The Python package (python/, outside the Cargo workspace), built in place
 # with the pinned maturin.
-.venv/bin/pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps ./python || exit 1
+PATH="$repo/.venv/bin:$PATH" .venv/bin/pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps ./python || exit 1
 
 cargo clippy --workspace --all-targets --quiet -- -D warnings &&
     cargo clippy --manifest-path python/Cargo.toml --quiet -- -D warnings

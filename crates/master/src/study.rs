@@ -420,43 +420,65 @@ pub fn run_case(system: &System, study: &Study, k: usize, series: Option<&Path>)
     }
 }
 
-/// Runs the cases `todo` of `study` on `jobs` threads. Each thread loads
-/// the system once and resets it between cases (after a failed case it
-/// loads it anew). `done` gets every case's outcome in case order, as soon
-/// as it and every case before it have run; a failed case does not stop
-/// the study.
+/// Runs the cases `todo` of `study` on `jobs` threads (see [`run_cases`]);
+/// `done` gets each case's outcome in case order.
 pub fn run_study(
     study: &Study,
     todo: std::ops::Range<usize>,
     jobs: usize,
     series: Option<&Path>,
-    mut done: impl FnMut(usize, &Outcome) -> Result<(), Error> + Send,
+    done: impl FnMut(usize, &Outcome) -> Result<(), Error> + Send,
+) -> Result<(), Error> {
+    run_cases(
+        todo,
+        jobs,
+        |_| study.system.as_path(),
+        |system, k| {
+            let path = series.map(|dir| dir.join(format!("{k}.csv")));
+            run_case(system, study, k, path.as_deref())
+        },
+        done,
+    )
+}
+
+/// Runs cases `todo` on `jobs` threads: case k on the system at
+/// `system_of(k)`, by `run`. Each thread keeps the systems it loaded and
+/// resets one (fmi2Reset) for its next case; after a failed case it loads
+/// it anew. `done` gets every outcome in case order, as soon as it and
+/// every case before it have run; a failed case does not stop the others,
+/// an error of `done` does.
+pub fn run_cases<'a, T: Send>(
+    todo: std::ops::Range<usize>,
+    jobs: usize,
+    system_of: impl Fn(usize) -> &'a Path + Sync,
+    run: impl Fn(&System, usize) -> Result<T, String> + Sync,
+    mut done: impl FnMut(usize, &Result<T, String>) -> Result<(), Error> + Send,
 ) -> Result<(), Error> {
     let next = AtomicUsize::new(todo.start);
-    let finished: Mutex<BTreeMap<usize, Outcome>> = Mutex::default();
+    let finished: Mutex<BTreeMap<usize, Result<T, String>>> = Mutex::default();
     let ready = Condvar::new();
     let threads = jobs.clamp(1, todo.len().max(1));
     let workers_left = AtomicUsize::new(threads);
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
-                let mut loaded: Option<System> = None;
+                let mut loaded: Vec<(&Path, System)> = Vec::new();
                 loop {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     if k >= todo.end {
                         break;
                     }
-                    let system = match loaded.take() {
+                    let path = system_of(k);
+                    let system = match loaded.iter().position(|(p, _)| *p == path).map(|i| loaded.swap_remove(i).1) {
                         Some(system) if system.reset().is_ok() => Ok(system),
-                        _ => System::load(&study.system, false, 3),
+                        _ => System::load(path, false, 3),
                     };
                     let outcome = match system {
                         Err(e) => Err(e.0),
                         Ok(system) => {
-                            let path = series.map(|dir| dir.join(format!("{k}.csv")));
-                            let outcome = run_case(&system, study, k, path.as_deref());
+                            let outcome = run(&system, k);
                             if outcome.is_ok() {
-                                loaded = Some(system);
+                                loaded.push((path, system));
                             }
                             outcome
                         }
@@ -469,11 +491,10 @@ pub fn run_study(
             });
         }
         // This thread hands the outcomes on in case order.
-        let mut k = todo.start;
-        while k < todo.end {
+        for k in todo.clone() {
             let mut finished_now = finished.lock().unwrap_or_else(|e| e.into_inner());
             while !finished_now.contains_key(&k) {
-                if workers_left.load(Ordering::Relaxed) == 0 && !finished_now.contains_key(&k) {
+                if workers_left.load(Ordering::Relaxed) == 0 {
                     return Err(Error::new(format!("case {k} did not run")));
                 }
                 finished_now =
@@ -486,7 +507,6 @@ pub fn run_study(
                 next.store(todo.end, Ordering::Relaxed);
                 return Err(e);
             }
-            k += 1;
         }
         Ok(())
     })

@@ -4,12 +4,9 @@
 //! and 2.5 Hz. Each case runs one period to settle and three measured
 //! periods, and yields DESIGN §6's measures through a [`Metric`].
 
-use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use air::{P_ATM, P_SUPPLY, R, T_DEFAULT as T};
 use master::observer::{find, Column, Ended, Flow, Metric, Metrics};
@@ -358,59 +355,25 @@ impl Case {
     }
 }
 
-/// Runs every case, `jobs` at a time, and gives the measures in the cases'
-/// order: the same for any `jobs`.
+/// Runs every case, `jobs` at a time, on the engine's case runner (each
+/// thread loads a rig once and resets it between cases), and gives the
+/// measures in the cases' order: the same for any `jobs`.
 pub fn run_cases(systems: &Path, cases: &[Case], jobs: usize, bar: &indicatif::ProgressBar) -> Result<Vec<Measures>, Error> {
-    let next = AtomicUsize::new(0);
-    let results: Vec<Mutex<Option<Result<Measures, Error>>>> = cases.iter().map(|_| Default::default()).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..jobs.clamp(1, cases.len().max(1)) {
-            scope.spawn(|| take_cases(systems, cases, &next, &results, bar));
-        }
-    });
-    let done: Vec<Result<Measures, Error>> =
-        results.into_iter().map_while(|r| r.into_inner().unwrap_or_else(|e| e.into_inner())).collect();
-    let measured = done.into_iter().collect::<Result<Vec<_>, _>>()?;
-    if measured.len() < cases.len() {
-        return Err(Error::new("a case of the study did not run"));
-    }
+    let paths: Vec<PathBuf> = cases.iter().map(|c| systems.join(format!("{}.ssp", c.variant.name()))).collect();
+    let mut measured = Vec::with_capacity(cases.len());
+    master::study::run_cases(
+        0..cases.len(),
+        jobs,
+        |k| paths[k].as_path(),
+        |system, k| run_case(system, &cases[k]).map_err(|e| e.0),
+        |_, outcome| {
+            bar.inc(1);
+            // The first failure is the answer.
+            measured.push(outcome.clone().map_err(Error::new)?);
+            Ok(())
+        },
+    )?;
     Ok(measured)
-}
-
-/// One thread of [`run_cases`]: takes the next case until none is left,
-/// or one failed. It loads a rig once and resets it (fmi2Reset) for its
-/// next case on the same rig; after a failed case it loads it anew.
-fn take_cases(
-    systems: &Path,
-    cases: &[Case],
-    next: &AtomicUsize,
-    results: &[Mutex<Option<Result<Measures, Error>>>],
-    bar: &indicatif::ProgressBar,
-) {
-    let mut loaded: HashMap<&str, System> = HashMap::new();
-    loop {
-        let k = next.fetch_add(1, Ordering::Relaxed);
-        let Some(case) = cases.get(k) else { return };
-        let variant = case.variant;
-        let system = match loaded.remove(variant.name()) {
-            Some(system) if system.reset().is_ok() => Ok(system),
-            _ => System::load(&systems.join(format!("{}.ssp", variant.name())), false, 3),
-        };
-        let measured = system.and_then(|system| {
-            let measured = run_case(&system, case);
-            if measured.is_ok() {
-                loaded.insert(variant.name(), system);
-            }
-            measured
-        });
-        let failed = measured.is_err();
-        *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(measured);
-        bar.inc(1);
-        if failed {
-            // No new cases: the first failure is the answer.
-            next.store(cases.len(), Ordering::Relaxed);
-        }
-    }
 }
 
 pub fn write_csv(path: &PathBuf, results: &[Measures]) -> Result<(), Error> {
