@@ -506,3 +506,25 @@ def test_a_model_description_that_breaks_fmi_rules_is_refused_with_every_problem
     assert 'variable "T" is declared twice' in result.stderr
     assert 'variable "i" needs a start value (input' in result.stderr
     assert "(3 problems)" in result.stderr, result.stderr
+
+
+def test_an_ssp_with_two_system_structures_runs_either_with_variant(tmp_path):
+    both = tmp_path / "both.ssp"
+    with zipfile.ZipFile(ssp_path("rig")) as short, zipfile.ZipFile(ssp_path("rig-long")) as long, \
+            zipfile.ZipFile(both, "w") as out:
+        for info in short.infolist():
+            out.writestr(info, short.read(info))
+        out.writestr("long.ssd", long.read("SystemStructure.ssd"))
+    runs = {}
+    for label, args in [("default", []), ("long", ["--variant", "long"]), ("reference", None)]:
+        out = tmp_path / f"{label}.csv"
+        system = ssp_path("rig-long") if args is None else both
+        master("run", system, *(args or []), "--stop-time", 0.1, "--output", out)
+        runs[label] = out.read_text()
+    assert runs["long"] == runs["reference"] and runs["default"] != runs["long"]
+    shown = master("inspect", both).stdout
+    assert "variants (--variant): SystemStructure, long" in shown, shown
+    missing = master("run", both, "--variant", "longer", check=False)
+    assert missing.returncode == 1 and "no longer.ssd; its system structures are SystemStructure, long" in missing.stderr
+    refused = master("run", COUNTER, "--variant", "long", check=False)
+    assert refused.returncode == 1 and "not one" in refused.stderr

@@ -39,8 +39,9 @@ def test_inputs_from_an_array_and_the_variables():
     assert names["counter.u"]["causality"] == "input" and names["counter.stop_at"]["type"] == "Real"
     with pytest.raises(RuntimeError, match="no output|no variable|not"):
         counter.run(params={"counter.nothing": 1})
-    with pytest.raises(ValueError, match="variant"):
+    with pytest.raises(RuntimeError, match="no long.ssd; its system structures are SystemStructure"):
         fmimaster.System(ssp_path("rig"), variant="long")
+    assert fmimaster.System(ssp_path("rig"), variant="SystemStructure").variables() == fmimaster.System(ssp_path("rig")).variables()
 
 
 def expected_table(tmp_path):

@@ -28,14 +28,13 @@ def _text(value):
 
 
 class System:
-    """A system loaded once (an .ssp, a bare .ssd, or one .fmu); every
-    `run` starts it afresh (fmi2Reset)."""
+    """A system loaded once (an .ssp, a bare .ssd, or one .fmu); `variant`
+    names one of an .ssp's SSDs (its file name without .ssd). Every `run`
+    starts it afresh (fmi2Reset)."""
 
     def __init__(self, path, variant=None):
-        if variant is not None:
-            raise ValueError("variant: an .ssp with several SSDs is not supported yet; pass the .ssd of the variant")
         self.path = os.fspath(path)
-        self._system = _fmimaster.System(self.path)
+        self._system = _fmimaster.System(self.path, variant)
 
     def variables(self):
         """Every variable as a dict of name, causality, type, unit and start."""

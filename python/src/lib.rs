@@ -51,8 +51,11 @@ struct System {
 #[pymethods]
 impl System {
     #[new]
-    fn new(path: PathBuf) -> PyResult<Self> {
-        Ok(System { system: master::system::System::load(&path, false, 3).map_err(failure)?, ran: false })
+    #[pyo3(signature = (path, variant=None))]
+    fn new(path: PathBuf, variant: Option<String>) -> PyResult<Self> {
+        let logging = master::instance::Echo::stderr(3);
+        let system = master::system::System::load_variant(&path, variant.as_deref(), false, logging).map_err(failure)?;
+        Ok(System { system, ran: false })
     }
 
     /// Every variable: (component.name, causality, type, unit, start).

@@ -43,6 +43,9 @@ enum Command {
     /// type, unit, start, bound value), the connections and the unconnected inputs.
     Inspect {
         system: PathBuf,
+        /// Which SSD of an .ssp (its file name without .ssd); default: SystemStructure.
+        #[arg(long)]
+        variant: Option<String>,
         /// As JSON, for scripts.
         #[arg(long)]
         json: bool,
@@ -52,6 +55,9 @@ enum Command {
     /// Pack a system (.ssp or .ssd) of FMI 2.0 CS FMUs into one FMI 2.0 CS FMU.
     Pack {
         system: PathBuf,
+        /// Which SSD of an .ssp (its file name without .ssd); default: SystemStructure.
+        #[arg(long)]
+        variant: Option<String>,
         /// The FMU to write.
         #[arg(long)]
         out: PathBuf,
@@ -155,7 +161,8 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
         ))),
     };
     let echo = master::instance::Echo { from: echo_from, trace: cli.trace_fmi_calls, file };
-    let system = System::load_with(&cli.system, debug, master::instance::Logging::Echo(std::sync::Arc::new(echo)))?;
+    let logging = master::instance::Logging::Echo(std::sync::Arc::new(echo));
+    let system = System::load_variant(&cli.system, cli.variant.as_deref(), debug, logging)?;
     let settings = Settings {
         stop_time: cli.stop_time,
         step: cli.step,
@@ -234,6 +241,9 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
 #[derive(clap::Args)]
 struct RunArgs {
     system: PathBuf,
+    /// Which SSD of an .ssp (its file name without .ssd); default: SystemStructure.
+    #[arg(long)]
+    variant: Option<String>,
     /// Stop time [s]; default: the system's DefaultExperiment.
     #[arg(long)]
     stop_time: Option<f64>,
@@ -295,8 +305,10 @@ struct RunArgs {
 }
 
 /// Prints what a system holds; a closed pipe (`| head`) ends it quietly.
-fn inspect(path: &Path, json: bool) -> Result<(), Error> {
-    let sys = System::load(path, false, 3)?;
+fn inspect(path: &Path, variant: Option<&str>, json: bool) -> Result<(), Error> {
+    let sys = System::load_variant(path, variant, false, master::instance::Echo::stderr(3))?;
+    let is_ssp = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ssp"));
+    let variants = if is_ssp { System::variants(path)? } else { vec![] };
     let free = sys.free_inputs();
     let bound = |c: usize, vr: u32| {
         sys.bindings.iter().find(|b| b.component == c && b.vr == vr).map(|b| match &b.value {
@@ -338,12 +350,18 @@ fn inspect(path: &Path, json: bool) -> Result<(), Error> {
                 Some((factor, offset)) => serde_json::json!({"from": from, "to": to, "factor": factor, "offset": offset}),
             })
             .collect();
-        let doc = serde_json::json!({"system": sys.name, "components": components, "connections": connections, "unconnected_inputs": free});
+        let doc = serde_json::json!({
+            "system": sys.name, "variants": variants, "components": components, "connections": connections,
+            "unconnected_inputs": free,
+        });
         writeln!(out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default())
     } else {
         (|| -> std::io::Result<()> {
             let n = sys.components.len();
             writeln!(out, "system {} ({n} component{})", sys.name, if n == 1 { "" } else { "s" })?;
+            if variants.len() > 1 {
+                writeln!(out, "variants (--variant): {}", variants.join(", "))?;
+            }
             for (k, c) in sys.components.iter().enumerate() {
                 let md = &c.instance.fmu.description;
                 writeln!(
@@ -393,7 +411,7 @@ fn inspect(path: &Path, json: bool) -> Result<(), Error> {
 /// description and the files it names under resources/, and the
 /// modelDescription the engine builds from them (the same it builds again
 /// at fmi2Instantiate, so the GUIDs agree).
-fn pack(system: &Path, out: &Path, engine: Option<PathBuf>) -> Result<(), Error> {
+fn pack(system: &Path, variant: Option<&str>, out: &Path, engine: Option<PathBuf>) -> Result<(), Error> {
     let fail = |e: &dyn std::fmt::Display| Error::new(format!("master pack: {e}"));
     let engine = match engine {
         Some(path) => path,
@@ -405,7 +423,7 @@ fn pack(system: &Path, out: &Path, engine: Option<PathBuf>) -> Result<(), Error>
             engine.display()
         ))
     })?;
-    let source = System::load(system, false, 3)?
+    let source = System::load_variant(system, variant, false, master::instance::Echo::stderr(3))?
         .source
         .ok_or_else(|| Error::new(format!("{}: master pack takes an .ssp or an .ssd", system.display())))?;
     // The resources as the packed FMU will have them, staged to build its description.
@@ -453,11 +471,15 @@ fn pack(system: &Path, out: &Path, engine: Option<PathBuf>) -> Result<(), Error>
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(args) => run(*args),
-        Command::Inspect { system, json } => inspect(&system, json).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
+        Command::Inspect { system, variant, json } => {
+            inspect(&system, variant.as_deref(), json).map(|()| ExitCode::SUCCESS).map_err(Failure::Run)
+        }
         Command::Study(args) => {
             study::study(args).map(|all| if all { ExitCode::SUCCESS } else { ExitCode::FAILURE }).map_err(Failure::Run)
         }
-        Command::Pack { system, out, engine } => pack(&system, &out, engine).map(|()| ExitCode::SUCCESS).map_err(Failure::Run),
+        Command::Pack { system, variant, out, engine } => {
+            pack(&system, variant.as_deref(), &out, engine).map(|()| ExitCode::SUCCESS).map_err(Failure::Run)
+        }
     };
     result.unwrap_or_else(|failure| match failure {
         Failure::Usage(message) => {

@@ -24,6 +24,7 @@ use crate::Error;
 #[serde(deny_unknown_fields)]
 struct StudyFile {
     system: PathBuf,
+    variant: Option<String>,
     stop_time: Option<f64>,
     step: Option<f64>,
     #[serde(default)]
@@ -102,6 +103,8 @@ pub enum MetricKind {
 #[derive(Debug, Clone)]
 pub struct Study {
     pub system: PathBuf,
+    /// Which SSD of the .ssp; None for SystemStructure.ssd.
+    pub variant: Option<String>,
     pub stop_time: Option<f64>,
     pub step: Option<f64>,
     /// The case variables, in column order.
@@ -192,6 +195,7 @@ impl Study {
         }
         Ok(Study {
             system: file.system,
+            variant: file.variant,
             stop_time: file.stop_time,
             step: file.step,
             variables,
@@ -432,7 +436,7 @@ pub fn run_study(
     run_cases(
         todo,
         jobs,
-        |_| study.system.as_path(),
+        |_| (study.system.as_path(), study.variant.as_deref()),
         |system, k| {
             let path = series.map(|dir| dir.join(format!("{k}.csv")));
             run_case(system, study, k, path.as_deref())
@@ -441,8 +445,8 @@ pub fn run_study(
     )
 }
 
-/// Runs cases `todo` on `jobs` threads: case k on the system at
-/// `system_of(k)`, by `run`. Each thread keeps the systems it loaded and
+/// Runs cases `todo` on `jobs` threads: case k on the system (path and
+/// variant) `system_of(k)`, by `run`. Each thread keeps the systems it loaded and
 /// resets one (fmi2Reset) for its next case; after a failed case it loads
 /// it anew. `done` gets every outcome in case order, as soon as it and
 /// every case before it have run; a failed case does not stop the others,
@@ -450,7 +454,7 @@ pub fn run_study(
 pub fn run_cases<'a, T: Send>(
     todo: std::ops::Range<usize>,
     jobs: usize,
-    system_of: impl Fn(usize) -> &'a Path + Sync,
+    system_of: impl Fn(usize) -> (&'a Path, Option<&'a str>) + Sync,
     run: impl Fn(&System, usize) -> Result<T, String> + Sync,
     mut done: impl FnMut(usize, &Result<T, String>) -> Result<(), Error> + Send,
 ) -> Result<(), Error> {
@@ -462,23 +466,23 @@ pub fn run_cases<'a, T: Send>(
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
-                let mut loaded: Vec<(&Path, System)> = Vec::new();
+                let mut loaded: Vec<((&Path, Option<&str>), System)> = Vec::new();
                 loop {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     if k >= todo.end {
                         break;
                     }
-                    let path = system_of(k);
-                    let system = match loaded.iter().position(|(p, _)| *p == path).map(|i| loaded.swap_remove(i).1) {
+                    let which = system_of(k);
+                    let system = match loaded.iter().position(|(w, _)| *w == which).map(|i| loaded.swap_remove(i).1) {
                         Some(system) if system.reset().is_ok() => Ok(system),
-                        _ => System::load(path, false, 3),
+                        _ => System::load_variant(which.0, which.1, false, crate::instance::Echo::stderr(3)),
                     };
                     let outcome = match system {
                         Err(e) => Err(e.0),
                         Ok(system) => {
                             let outcome = run(&system, k);
                             if outcome.is_ok() {
-                                loaded.push((path, system));
+                                loaded.push((which, system));
                             }
                             outcome
                         }

@@ -76,6 +76,22 @@ struct Link {
 /// A connection by name: output, input, LinearTransformation (factor, offset).
 pub type ConnectionView = (String, String, Option<(f64, f64)>);
 
+/// The `.ssd` files at the top of an unpacked .ssp, without the
+/// extension, SystemStructure first.
+fn ssd_names(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+                .filter_map(|e| e.file_name().to_str()?.strip_suffix(".ssd").map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort_by_key(|n| (n != "SystemStructure", n.clone()));
+    names
+}
+
 /// What a connection with `linear` delivers for `value`.
 fn transformed(linear: Option<(f64, f64)>, value: f64) -> f64 {
     match linear {
@@ -230,9 +246,24 @@ impl System {
 
     /// Loads `path` with FMU messages (and the call trace) going where `logging` says.
     pub fn load_with(path: &Path, logging_on: bool, logging: Logging) -> Result<System, Error> {
+        Self::load_variant(path, None, logging_on, logging)
+    }
+
+    /// The SSDs an .ssp holds, by name without `.ssd`, SystemStructure first.
+    pub fn variants(path: &Path) -> Result<Vec<String>, Error> {
+        let unpacked = unpack(path, &Budget::new())?;
+        Ok(ssd_names(unpacked.path()))
+    }
+
+    /// Loads `path`; `variant` names one of an .ssp's SSDs (its file name
+    /// without `.ssd`), by default SystemStructure.ssd.
+    pub fn load_variant(path: &Path, variant: Option<&str>, logging_on: bool, logging: Logging) -> Result<System, Error> {
         let what = path.display().to_string();
         let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let budget = Budget::new();
+        if variant.is_some() && extension != "ssp" {
+            return Err(Error::new(format!("{what}: a variant names one of the SSDs of an .ssp; this is not one")));
+        }
         match extension.as_str() {
             "fmu" => {
                 let fmu = Arc::new(Fmu::open(path, &budget)?);
@@ -250,8 +281,16 @@ impl System {
             }
             "ssp" => {
                 let unpacked = unpack(path, &budget)?;
-                let xml = std::fs::read_to_string(unpacked.path().join("SystemStructure.ssd"))
-                    .map_err(|_| Error::new(format!("{what} has no SystemStructure.ssd")))?;
+                let name = variant.unwrap_or("SystemStructure");
+                let names = ssd_names(unpacked.path());
+                if !names.iter().any(|n| n == name) {
+                    return Err(Error::new(format!(
+                        "{what} has no {name}.ssd; its system structures are {}",
+                        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                    )));
+                }
+                let xml = std::fs::read_to_string(unpacked.path().join(format!("{name}.ssd")))
+                    .map_err(|e| Error::new(format!("{what}: cannot read {name}.ssd: {e}")))?;
                 let spec = SystemSpec::from_ssd(&xml, unpacked.path(), &what)?;
                 let source = Source { dir: unpacked.path().to_path_buf(), ssd: xml, files: spec.files.clone() };
                 let mut system = Self::build(spec, HashMap::new(), &budget, logging_on, logging)?;

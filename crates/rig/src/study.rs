@@ -364,7 +364,7 @@ pub fn run_cases(systems: &Path, cases: &[Case], jobs: usize, bar: &indicatif::P
     master::study::run_cases(
         0..cases.len(),
         jobs,
-        |k| paths[k].as_path(),
+        |k| (paths[k].as_path(), None),
         |system, k| run_case(system, &cases[k]).map_err(|e| e.0),
         |_, outcome| {
             bar.inc(1);
