@@ -528,3 +528,22 @@ def test_an_ssp_with_two_system_structures_runs_either_with_variant(tmp_path):
     assert missing.returncode == 1 and "no longer.ssd; its system structures are SystemStructure, long" in missing.stderr
     refused = master("run", COUNTER, "--variant", "long", check=False)
     assert refused.returncode == 1 and "not one" in refused.stderr
+
+
+def test_system_level_parameter_bindings_reach_components_and_override_theirs(tmp_path):
+    chain = write_chain(tmp_path)
+    text = chain.read_text()
+    binding = """    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="s">
+        <ssv:Parameters><ssv:Parameter name="{name}"><ssv:Real value="0.5"/></ssv:Parameter></ssv:Parameters>
+      </ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+  </ssd:System>"""
+    assert text.count("  </ssd:System>") == 1
+    chain.write_text(text.replace("  </ssd:System>", binding.format(name="first.stop_at")))
+    # first.ssv binds stop_at = 0.8 to the component; the system's 0.5 wins.
+    result = master("run", chain, "--step", 0.01, "--output", tmp_path / "c.csv")
+    assert "first ended the simulation at t = 0.5" in result.stderr, result.stderr
+    chain.write_text(text.replace("  </ssd:System>", binding.format(name="stop_at")))
+    refused = master("run", chain, check=False)
+    assert refused.returncode == 1 and 'system parameter "stop_at" names no component' in refused.stderr, refused.stderr

@@ -178,9 +178,6 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     if local == "Connectors" && parent == "System" {
                         return Err(Error::new(format!("{}: system-level connectors are not supported", at())));
                     }
-                    if local == "ParameterBindings" && parent == "System" {
-                        return Err(Error::new(format!("{}: system-level parameter bindings are not supported", at())));
-                    }
                     if IGNORED.contains(&local.as_str()) {
                         if !empty {
                             skipping = Some(stack.len());
@@ -232,6 +229,8 @@ struct SsdSystem {
     elements: Option<SsdElements>,
     #[serde(rename = "Connections")]
     connections: Option<SsdConnections>,
+    #[serde(rename = "ParameterBindings")]
+    bindings: Option<SsdBindings>,
 }
 
 #[derive(Deserialize)]
@@ -416,6 +415,42 @@ fn deserialize<T: serde::de::DeserializeOwned>(xml: &str, what: &str) -> Result<
     quick_xml::de::from_str(xml).map_err(|e| Error::new(format!("{what}: {e}")))
 }
 
+/// The parameters a ParameterBindings element binds, in order; `owner`
+/// names its element in errors, and the .ssv files read join `files`.
+fn read_bindings(
+    bindings: Option<SsdBindings>,
+    base: &Path,
+    what: &str,
+    owner: &str,
+    files: &mut Vec<PathBuf>,
+) -> Result<Vec<ParameterSpec>, Error> {
+    let mut bound = Vec::new();
+    for b in bindings.map(|b| b.bindings).unwrap_or_default() {
+        if let Some(t) = b.kind.filter(|t| t != "application/x-ssp-parameter-set") {
+            return Err(Error::new(format!("{what}: {owner}: parameter binding of type {t} is not supported")));
+        }
+        match (b.source, b.values) {
+            (Some(file), None) => {
+                let origin = format!("{what}: {file}");
+                let path = inside(base, &file, &format!("{what}: {owner} parameter file"))?;
+                if !files.contains(&PathBuf::from(&file)) {
+                    files.push(PathBuf::from(&file));
+                }
+                let text = std::fs::read_to_string(&path)
+                    .map_err(|e| Error::new(format!("{what}: cannot read parameter file {file}: {e}")))?;
+                check_structure(&text, &origin, "ParameterSet")?;
+                bound.extend(parameters(deserialize(&text, &origin)?, &b.prefix, &origin)?);
+            }
+            (None, Some(values)) => bound.extend(parameters(values.set, &b.prefix, what)?),
+            (Some(_), Some(_)) => {
+                return Err(Error::new(format!("{what}: {owner}: a binding has both a source and inline values")))
+            }
+            (None, None) => return Err(Error::new(format!("{what}: {owner}: a binding has no values"))),
+        }
+    }
+    Ok(bound)
+}
+
 impl SystemSpec {
     /// Reads an SSD's text; `base` is the folder its relative paths start
     /// from (the unpacked package, or the SSD's folder), and nothing outside
@@ -436,34 +471,7 @@ impl SystemSpec {
                     "{what}: component \"{name}\" asks for implementation {i}; only CoSimulation is supported"
                 )));
             }
-            let mut bound = Vec::new();
-            for b in c.bindings.map(|b| b.bindings).unwrap_or_default() {
-                if let Some(t) = b.kind.filter(|t| t != "application/x-ssp-parameter-set") {
-                    return Err(Error::new(format!(
-                        "{what}: component \"{name}\": parameter binding of type {t} is not supported"
-                    )));
-                }
-                match (b.source, b.values) {
-                    (Some(file), None) => {
-                        let origin = format!("{what}: {file}");
-                        let path = inside(base, &file, &format!("{what}: component \"{name}\" parameter file"))?;
-                        if !spec.files.contains(&PathBuf::from(&file)) {
-                            spec.files.push(PathBuf::from(&file));
-                        }
-                        let text = std::fs::read_to_string(&path)
-                            .map_err(|e| Error::new(format!("{what}: cannot read parameter file {file}: {e}")))?;
-                        check_structure(&text, &origin, "ParameterSet")?;
-                        bound.extend(parameters(deserialize(&text, &origin)?, &b.prefix, &origin)?);
-                    }
-                    (None, Some(values)) => bound.extend(parameters(values.set, &b.prefix, what)?),
-                    (Some(_), Some(_)) => {
-                        return Err(Error::new(format!(
-                            "{what}: component \"{name}\": a binding has both a source and inline values"
-                        )))
-                    }
-                    (None, None) => return Err(Error::new(format!("{what}: component \"{name}\": a binding has no values"))),
-                }
-            }
+            let bound = read_bindings(c.bindings, base, what, &format!("component \"{name}\""), &mut spec.files)?;
             if spec.components.iter().any(|o: &ComponentSpec| o.name == name) {
                 return Err(Error::new(format!("{what}: two components are named \"{name}\"")));
             }
@@ -475,6 +483,22 @@ impl SystemSpec {
         }
         if spec.components.is_empty() {
             return Err(Error::new(format!("{what} has no components")));
+        }
+        // The system's own bindings reach its components' parameters by
+        // their qualified names (component.variable) and, being higher in
+        // the hierarchy, override the components' own bindings.
+        for p in read_bindings(ssd.system.bindings, base, what, "the system", &mut spec.files)? {
+            let owner = p
+                .name
+                .split_once('.')
+                .and_then(|(c, rest)| spec.components.iter_mut().find(|o| o.name == c).map(|o| (o, rest.to_string())));
+            let Some((component, name)) = owner else {
+                return Err(Error::new(format!(
+                    "{}: system parameter \"{}\" names no component (component.variable); system connectors are not supported",
+                    p.origin, p.name
+                )));
+            };
+            component.parameters.push(ParameterSpec { name, ..p });
         }
         for c in ssd.system.connections.map(|c| c.connections).unwrap_or_default() {
             let end = |v: Option<String>, k: &str| v.ok_or_else(|| Error::new(format!("{what}: a Connection lacks {k}")));
