@@ -4,10 +4,10 @@ is read, and the rows computed so far are kept, also when an FMU kills
 the process."""
 
 import os
-import resource
 import shutil
 import signal
 import subprocess
+import threading
 import zipfile
 
 import numpy as np
@@ -65,10 +65,20 @@ def test_a_truncated_library_is_refused_before_it_is_loaded(tmp_path):
 
 
 def run_limited(args, limit, tmp_path):
+    """Runs the master with an unpack limit; its result and its own peak RSS [KiB]."""
     env = dict(os.environ, MASTER_UNPACKED_LIMIT=str(limit), XDG_CACHE_HOME=str(tmp_path / "cache"))
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    out = subprocess.run([str(MASTER), *map(str, args)], capture_output=True, text=True, env=env, timeout=120)
-    return out, max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+    with open(tmp_path / "out.txt", "w+") as stdout, open(tmp_path / "err.txt", "w+") as stderr:
+        process = subprocess.Popen([str(MASTER), *map(str, args)], stdout=stdout, stderr=stderr, env=env)
+        killer = threading.Timer(120, process.kill)
+        killer.start()
+        # wait4 gives this child's own rusage, not the maximum over every child so far.
+        _, status, usage = os.wait4(process.pid, 0)
+        killer.cancel()
+        process.returncode = os.waitstatus_to_exitcode(status)
+        stdout.seek(0)
+        stderr.seek(0)
+        result = subprocess.CompletedProcess(process.args, process.returncode, stdout.read(), stderr.read())
+    return result, usage.ru_maxrss
 
 
 def test_a_zip_bomb_is_refused_as_it_streams_and_the_limit_covers_nested_archives(tmp_path):
