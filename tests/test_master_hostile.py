@@ -7,7 +7,7 @@ import os
 import shutil
 import signal
 import subprocess
-import threading
+import sys
 import zipfile
 
 import numpy as np
@@ -64,21 +64,24 @@ def test_a_truncated_library_is_refused_before_it_is_loaded(tmp_path):
         assert result.returncode == 1 and "not a loadable linux64 library" in result.stderr, result.stderr
 
 
+# Starts its arguments and writes their peak RSS [KiB] into the file named
+# first. A child's ru_maxrss counts the image it was forked from, so the
+# master is started from this small interpreter, not from pytest's.
+PEAK_RSS = """import os, sys
+pid = os.posix_spawn(sys.argv[2], sys.argv[2:], os.environ)
+_, status, usage = os.wait4(pid, 0)
+open(sys.argv[1], "w").write(str(usage.ru_maxrss))
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
 def run_limited(args, limit, tmp_path):
-    """Runs the master with an unpack limit; its result and its own peak RSS [KiB]."""
+    """Runs the master with an unpack limit; its result and its peak RSS [KiB]."""
     env = dict(os.environ, MASTER_UNPACKED_LIMIT=str(limit), XDG_CACHE_HOME=str(tmp_path / "cache"))
-    with open(tmp_path / "out.txt", "w+") as stdout, open(tmp_path / "err.txt", "w+") as stderr:
-        process = subprocess.Popen([str(MASTER), *map(str, args)], stdout=stdout, stderr=stderr, env=env)
-        killer = threading.Timer(120, process.kill)
-        killer.start()
-        # wait4 gives this child's own rusage, not the maximum over every child so far.
-        _, status, usage = os.wait4(process.pid, 0)
-        killer.cancel()
-        process.returncode = os.waitstatus_to_exitcode(status)
-        stdout.seek(0)
-        stderr.seek(0)
-        result = subprocess.CompletedProcess(process.args, process.returncode, stdout.read(), stderr.read())
-    return result, usage.ru_maxrss
+    peak = tmp_path / "peak.txt"
+    out = subprocess.run([sys.executable, "-c", PEAK_RSS, str(peak), str(MASTER), *map(str, args)], capture_output=True,
+                         text=True, env=env, timeout=120)
+    return out, int(peak.read_text())
 
 
 def test_a_zip_bomb_is_refused_as_it_streams_and_the_limit_covers_nested_archives(tmp_path):
