@@ -1,12 +1,13 @@
-//! `master`: run FMI 2.0 Co-Simulation FMUs and SSP systems of them.
+//! `master`: run FMI 2.0 Co-Simulation FMUs and SSP systems of them; a client of the engine.
 //!
-//! `master run <system.ssp|system.ssd|model.fmu> [--stop-time S] [--step H]
+//! `master run <system.ssp|system.ssd|model.fmu> [--variant NAME] [--stop-time S] [--step H]
 //!   [--param component.variable=value ...] [--input inputs.csv]
 //!   [--output results.csv|results.mat] [--record PATTERN ...] [--output-interval DT]
-//!   [--plot plot.png [--plot-vars a,b]] [--log-level LEVEL]`
+//!   [--plot plot.png [--plot-vars a,b]] [--log-level LEVEL] [--log-file FILE] [--trace-fmi-calls]`
 //!
 //! `master inspect <system> [--json]` lists components, variables,
-//! connections and unconnected inputs; `master pack` packs a system as one FMU.
+//! connections and unconnected inputs; `master study FILE.toml --out DIR`
+//! runs a parameter study; `master pack` packs a system as one FMU.
 //!
 //! Exit status: 0 success, 1 a failed run or a bad model or system, 2 a
 //! usage error.
