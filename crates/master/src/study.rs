@@ -480,7 +480,9 @@ pub fn run_cases<'a, T: Send>(
                     let outcome = match system {
                         Err(e) => Err(e.0),
                         Ok(system) => {
-                            let outcome = run(&system, k);
+                            // A panic is this case's failure, not a lost worker.
+                            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&system, k)))
+                                .unwrap_or_else(|_| Err("the case panicked in the master (a bug)".to_string()));
                             if outcome.is_ok() {
                                 loaded.push((which, system));
                             }
