@@ -73,7 +73,13 @@ impl Run {
             .parameters
             .iter()
             .map(|(target, text)| {
-                system.binding(target, text).map_err(|e| Error::new(format!("--param \"{target}={text}\": {e}")))
+                system.binding(target, text).map_err(|e| {
+                    if e.0.contains(target.as_str()) {
+                        e
+                    } else {
+                        Error::new(format!("{target} = {text}: {e}"))
+                    }
+                })
             })
             .collect::<Result<Vec<_>, _>>()?;
         let inputs = match &settings.input {
