@@ -49,25 +49,7 @@ impl Variability {
     }
 }
 
-/// The FMI 2.0 value types.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    Real,
-    Integer,
-    Boolean,
-    String,
-}
-
-impl Kind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Kind::Real => "Real",
-            Kind::Integer => "Integer",
-            Kind::Boolean => "Boolean",
-            Kind::String => "String",
-        }
-    }
-}
+pub use fmi2_sys::Kind;
 
 /// Where a variable's value lives. Plain function pointers keep a static
 /// table `static` and the lookups branch-free. Integers go through a getter

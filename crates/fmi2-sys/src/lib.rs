@@ -19,6 +19,26 @@ pub type Byte = c_char;
 /// fmi2Status as it crosses the ABI.
 pub type RawStatus = c_int;
 
+/// The FMI 2.0 value types (an Enumeration is an Integer here).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl Kind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+        }
+    }
+}
+
 pub const TRUE: Boolean = 1;
 pub const FALSE: Boolean = 0;
 

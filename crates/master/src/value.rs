@@ -2,25 +2,7 @@
 //! here, once, by the same rules whether it came from an SSD, a `.ssv` or
 //! `--param`.
 
-/// The FMI 2.0 value types (an Enumeration is an Integer here).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    Real,
-    Integer,
-    Boolean,
-    String,
-}
-
-impl Kind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Kind::Real => "Real",
-            Kind::Integer => "Integer",
-            Kind::Boolean => "Boolean",
-            Kind::String => "String",
-        }
-    }
-}
+pub use fmi2_sys::Kind;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
