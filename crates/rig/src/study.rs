@@ -353,6 +353,18 @@ impl Case {
     pub fn on(variant: Variant, controller: (&'static str, i32), frequency: f64, kp: f64) -> Case {
         Case { variant, length: variant.tube_length(), controller, frequency, kp, extra: vec![] }
     }
+
+    /// This case with both tubes `length` long and PZ's poles set.
+    pub fn with_tubes(mut self, length: f64, poles: crate::plant::PlantPoles) -> Case {
+        self.length = length;
+        self.extra = vec![
+            ("tube_a.length".into(), length.to_string()),
+            ("tube_b.length".into(), length.to_string()),
+            ("controller.omega_p".into(), poles.omega.to_string()),
+            ("controller.zeta_p".into(), poles.zeta.to_string()),
+        ];
+        self
+    }
 }
 
 /// Runs every case, `jobs` at a time, on the engine's case runner (each

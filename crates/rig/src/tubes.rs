@@ -34,15 +34,7 @@ pub fn run(systems: &Path, out: &Path, kp: f64, jobs: usize) -> Result<Vec<Row>,
         let poles = tune_length(systems, Variant::Short, length, ThermalModel::Energy, kp)?.poles;
         for controller in CONTROLLERS {
             for gain in GAINS {
-                let mut case = Case::on(Variant::Short, controller, 1.0, gain);
-                case.length = length;
-                case.extra = vec![
-                    ("tube_a.length".into(), length.to_string()),
-                    ("tube_b.length".into(), length.to_string()),
-                    ("controller.omega_p".into(), poles.omega.to_string()),
-                    ("controller.zeta_p".into(), poles.zeta.to_string()),
-                ];
-                cases.push(case);
+                cases.push(Case::on(Variant::Short, controller, 1.0, gain).with_tubes(length, poles));
             }
         }
     }

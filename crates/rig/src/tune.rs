@@ -51,15 +51,8 @@ pub fn tune_length(systems: &Path, variant: Variant, length: f64, thermal_model:
         if round > 0 {
             system.reset().map_err(|e| Error::new(e.to_string()))?;
         }
-        let mut case = Case::on(variant, pz, 1.0, kp);
-        case.length = length;
-        case.extra = vec![
-            ("tube_a.length".into(), length.to_string()),
-            ("tube_b.length".into(), length.to_string()),
-            ("controller.omega_p".into(), poles.omega.to_string()),
-            ("controller.zeta_p".into(), poles.zeta.to_string()),
-            ("cylinder.thermal_model".into(), (thermal_model as i32).to_string()),
-        ];
+        let mut case = Case::on(variant, pz, 1.0, kp).with_tubes(length, poles);
+        case.extra.push(("cylinder.thermal_model".into(), (thermal_model as i32).to_string()));
         let measured = run_case(&system, &case)?;
         let next = rounded(fitted_poles_at(&cylinder, &tube, measured.operating));
         rounds.push(Round { poles, operating: measured.operating, e_rms: measured.e_rms });
