@@ -35,31 +35,26 @@ def slaves():
         s.close()
 
 
+def initialized_tube(tube, recorder, name, start, **values):
+    """A tube instance past initialization, with `p_init` 4 bar and `values` set."""
+    fmu = tube.instance(name, recorder)
+    fmu.setupExperiment(startTime=start)
+    values = {"p_init": 4e5, **values}
+    fmu.setReal([tube.vr[n] for n in values], list(values.values()))
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    return fmu
+
+
 def test_a_tiny_first_step_or_an_endless_tube_is_refused_by_its_limit(slaves, recorder):
     tube = slaves("tube")
-    fmu = tube.instance("tiny", recorder)
-    fmu.setupExperiment(startTime=0.0)
-    fmu.setReal([tube.vr["p_init"]], [4e5])
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu = initialized_tube(tube, recorder, "tiny", 0.0)
     refused(fmu, recorder, lambda: fmu.doStep(0.0, 1e-12), "samples of end history")
-    fmu = tube.instance("long", recorder)
-    fmu.setupExperiment(startTime=0.0)
-    fmu.setReal([tube.vr["p_init"], tube.vr["length"]], [4e5, 1e9])
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu = initialized_tube(tube, recorder, "long", 0.0, length=1e9)
     refused(fmu, recorder, lambda: fmu.doStep(0.0, 2e-4), "end history", "tube shorter")
-    fmu = tube.instance("denormal", recorder)
-    fmu.setupExperiment(startTime=1.0)
-    fmu.setReal([tube.vr["p_init"]], [4e5])
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu = initialized_tube(tube, recorder, "denormal", 1.0)
     refused(fmu, recorder, lambda: fmu.doStep(1.0, 5e-324), "does not move the time")
-    fmu = tube.instance("denormal-at-0", recorder)
-    fmu.setupExperiment(startTime=0.0)
-    fmu.setReal([tube.vr["p_init"]], [4e5])
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu = initialized_tube(tube, recorder, "denormal-at-0", 0.0)
     refused(fmu, recorder, lambda: fmu.doStep(0.0, 5e-324), "end history")
 
 
