@@ -149,6 +149,7 @@ def main():
 
     master("bundled master")
     master("bundled master, --threads 2", "--threads", "2")
+    master("bundled master, --isolate", "--isolate", note="the FMUs in a child process; rows through shared memory")
     master("bundled master, tubes with n_segments = 10", "--param", "tube_a.n_segments=10", "--param",
            "tube_b.n_segments=10", note="not the default line (DESIGN: N = 20)")
     csv = tmp / "monolithic.csv"

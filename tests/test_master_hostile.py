@@ -3,6 +3,7 @@ is refused with a message saying what is wrong, nothing outside a package
 is read, and the rows computed so far are kept, also when an FMU kills
 the process."""
 
+import csv
 import os
 import shutil
 import signal
@@ -11,6 +12,7 @@ import sys
 import zipfile
 
 import numpy as np
+import pytest
 
 from conftest import REPO, fmu_path, ssp_path
 from test_master import COUNTER, MASTER, SSD_HEAD, master, read_csv, rebuilt
@@ -187,3 +189,79 @@ def test_a_hanging_fmu_ends_the_run_after_the_step_timeout_with_every_row(tmp_pa
     assert result.returncode == 1
     assert "counter" in result.stderr and "t = 0.5 " in result.stderr and "--step-timeout" in result.stderr, result.stderr
     assert rows_of(out) == 501, "every completed step's row is written (t = 0 to 0.5)"
+
+
+def run_counter(tmp_path, out, *args):
+    return subprocess.run([str(MASTER), "run", str(COUNTER), "--step", "1e-3", "--stop-time", "20", "--output", str(out),
+                           *map(str, args)], capture_output=True, text=True, timeout=120)
+
+
+def test_isolate_keeps_every_completed_row_when_an_fmu_crashes_or_aborts(tmp_path):
+    for n in [1, 100, 1000, 9000]:
+        for parameter, words in [("crash_at", "Segmentation fault"), ("abort_at", "Aborted")]:
+            out = tmp_path / f"{parameter}{n}.csv"
+            result = run_counter(tmp_path, out, "--param", f"counter.{parameter}={n * 1e-3}", "--isolate")
+            assert result.returncode == 1, result
+            # The step from t = n ms is the one that dies: rows t = 0 .. n ms are complete.
+            assert rows_of(out) == n + 1, (parameter, n, rows_of(out))
+            assert f"counter: fmi2DoStep from t = {n * 1e-3:g}" in result.stderr and words in result.stderr, result.stderr
+
+
+def test_isolate_ends_a_hanging_fmu_after_the_step_timeout_with_every_row(tmp_path):
+    out = tmp_path / "hang.csv"
+    result = run_counter(tmp_path, out, "--param", "counter.hang_at=0.5", "--step-timeout", "0.3", "--isolate")
+    assert result.returncode == 1
+    assert "counter: fmi2DoStep from t = 0.5 had not returned after" in result.stderr, result.stderr
+    assert rows_of(out) == 501
+
+
+def test_isolate_changes_no_result(tmp_path):
+    for extension in ["csv", "mat"]:
+        plain, isolated = tmp_path / f"plain.{extension}", tmp_path / f"isolated.{extension}"
+        args = [ssp_path("rig"), "--stop-time", "0.5", "--record", "cylinder.*", "--output-interval", "1e-3"]
+        master("run", *args, "--output", plain)
+        master("run", *args, "--output", isolated, "--isolate", "--threads", "2")
+        assert plain.read_bytes() == isolated.read_bytes(), extension
+
+
+STUDY_OF_CRASHES = """system = "{counter}"
+stop_time = 1.0
+step = 1e-3
+[[metric]]
+name = "y_final"
+kind = "final"
+signal = "counter.y"
+"""
+
+
+def test_an_isolated_study_records_crashed_and_hung_cases_and_runs_the_rest(tmp_path):
+    cases = [("crash_at", 0.3), ("abort_at", 0.2), ("hang_at", 0.4), ("fail_at", 0.4), ("stop_at", 0.5), ("stop_at", 2.0)]
+    text = STUDY_OF_CRASHES.format(counter=COUNTER)
+    for name, value in cases:
+        text += "[[case]]\n" + "".join(f'"counter.{n}" = {value if n == name else 1e9}\n'
+                                       for n in ["crash_at", "abort_at", "hang_at", "fail_at", "stop_at"])
+    study = tmp_path / "crashes.toml"
+    study.write_text(text)
+    result = subprocess.run([str(MASTER), "study", str(study), "--out", str(tmp_path / "out"), "--jobs", "2", "--isolate",
+                             "--step-timeout", "0.5"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1, result
+    with open(tmp_path / "out" / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["status"] for r in rows] == ["failed"] * 4 + ["ok"] * 2
+    assert "counter: fmi2DoStep from t = 0.3 killed the isolated process (signal 11, Segmentation fault)" == rows[0]["error"]
+    assert "signal 6, Aborted" in rows[1]["error"] and "t = 0.2" in rows[1]["error"]
+    assert "had not returned after" in rows[2]["error"] and "--step-timeout 0.5" in rows[2]["error"]
+    assert "told to fail" in rows[3]["error"]
+    assert [float(r["y_final"]) for r in rows[4:]] == pytest.approx([0.5, 1.0], abs=1e-12)
+    # No worker is left behind.
+    assert subprocess.run(["pgrep", "-f", str(study)], capture_output=True).returncode == 1
+
+
+def test_the_call_trace_of_an_isolated_run_is_whole_up_to_the_crash(tmp_path):
+    log = tmp_path / "trace.log"
+    result = run_counter(tmp_path, tmp_path / "x.csv", "--param", "counter.crash_at=0.05", "--isolate",
+                         "--trace-fmi-calls", "--log-file", log)
+    assert result.returncode == 1
+    steps = [line for line in log.read_text().splitlines() if "fmi2DoStep(" in line]
+    # The crashing call never returns, so its line is not written; every earlier one is.
+    assert len(steps) == 50 and "currentCommunicationPoint = 0.049" in steps[-1], steps[-3:]

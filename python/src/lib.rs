@@ -129,7 +129,7 @@ fn study_rows(
     let (first, last) = (first.unwrap_or(0), last.unwrap_or(study.cases.len()).min(study.cases.len()));
     let mut rows = Vec::with_capacity(last.saturating_sub(first));
     // One thread per job, each loading the system once for its cases.
-    run_study(&study, first..last, jobs.max(1), None, |k, outcome| {
+    run_study(&study, first..last, jobs.max(1), None, None, |k, outcome| {
         rows.push(study.row(k, outcome));
         Ok(())
     })

@@ -173,6 +173,7 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
         input: cli.input.clone(),
         allow_nonfinite: cli.allow_nonfinite,
         step_timeout,
+        isolate: cli.isolate,
     };
     let run = Run::new(&system, &settings)?;
     let outputs: Vec<Column> = system.outputs().into_iter().map(|(name, unit)| Column { name, unit }).collect();
@@ -234,6 +235,10 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
         }
         Ended::Failed { time, error } => {
             eprintln!("master: stopped at t = {time}: {error}; the results so far are in {}", output.display());
+            ExitCode::FAILURE
+        }
+        Ended::Crashed { time, cause } => {
+            eprintln!("master: stopped at t = {time}: {cause}; every completed row is in {}", output.display());
             ExitCode::FAILURE
         }
     })
@@ -303,6 +308,11 @@ struct RunArgs {
     /// every row so far (exit status 1).
     #[arg(long, value_name = "SECONDS")]
     step_timeout: Option<f64>,
+    /// Run the FMUs in a child process: an FMU that crashes, aborts or (with
+    /// --step-timeout) hangs ends the run with an error naming it and the
+    /// time, and every completed row is kept.
+    #[arg(long)]
+    isolate: bool,
 }
 
 /// Prints what a system holds; a closed pipe (`| head`) ends it quietly.

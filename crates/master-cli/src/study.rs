@@ -5,7 +5,7 @@
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 
-use master::study::{run_study, Study};
+use master::study::{run_study, Isolation, Study};
 use master::Error;
 
 #[derive(clap::Args)]
@@ -24,6 +24,13 @@ pub struct StudyArgs {
     /// Also write each case's time series to cases/<case>.csv.
     #[arg(long)]
     series: bool,
+    /// Run the cases in worker processes: a case whose FMU crashes, aborts
+    /// or (with --step-timeout) hangs fails with the reason, and the study goes on.
+    #[arg(long)]
+    isolate: bool,
+    /// With --isolate: a case whose doStep takes longer than this [s] fails.
+    #[arg(long, value_name = "SECONDS", requires = "isolate")]
+    step_timeout: Option<f64>,
 }
 
 /// How many rows of this study `path` already holds; a torn last row is cut off.
@@ -82,7 +89,13 @@ pub fn study(args: StudyArgs) -> Result<bool, Error> {
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let mut failed = 0;
     let began = std::time::Instant::now();
-    run_study(&study, first..total, jobs, series.as_deref(), |k, outcome| {
+    let step_timeout = match args.step_timeout {
+        None => None,
+        Some(s) if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f64(s)),
+        Some(s) => return Err(Error::new(format!("--step-timeout {s}: expected a positive number of seconds"))),
+    };
+    let isolation = args.isolate.then_some(Isolation { step_timeout });
+    run_study(&study, first..total, jobs, series.as_deref(), isolation, |k, outcome| {
         let row = study.row(k, outcome);
         failed += outcome.is_err() as usize;
         writer.write_record(&row).and_then(|()| writer.flush().map_err(csv::Error::from)).map_err(|e| write_error(&e))?;

@@ -7,6 +7,7 @@ use std::sync::Mutex;
 
 use fmi2_sys::{CallbackFunctions, Component, RawStatus, Status};
 
+use crate::clock::{Call, CallClock};
 use crate::fmu::Fmu;
 use crate::value::{Kind, Value};
 use crate::Error;
@@ -56,8 +57,9 @@ impl Echo {
         use std::io::Write;
         match &self.file {
             Some(file) => {
+                // Flushed line by line: whole up to a crash, and an isolated child exits without destructors.
                 if let Ok(mut file) = file.lock() {
-                    let _ = writeln!(file, "{text}");
+                    let _ = writeln!(file, "{text}").and_then(|()| file.flush());
                 }
             }
             None => eprintln!("{text}"),
@@ -183,6 +185,8 @@ pub struct Instance {
     env: Box<Environment>,
     _callbacks: Box<CallbackFunctions>,
     pub name: String,
+    /// The clock this instance's calls are noted on, and its slot.
+    watch: Option<(Arc<CallClock>, usize)>,
 }
 
 impl Instance {
@@ -211,7 +215,7 @@ impl Instance {
                 logging_on as c_int,
             )
         };
-        let mut instance = Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string() };
+        let mut instance = Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string(), watch: None };
         if let Logging::Echo(echo) = &instance.env.logging {
             if echo.trace {
                 let outcome = if instance.component.is_null() { "NULL" } else { "an instance" };
@@ -226,6 +230,31 @@ impl Instance {
             return Err(Error::new(format!("{name}: fmi2Instantiate of {} failed{detail}", instance.fmu.path.display())));
         }
         Ok(instance)
+    }
+
+    /// Notes every later call on `clock`, in slot `slot`.
+    pub fn watch(&mut self, clock: Arc<CallClock>, slot: usize) {
+        self.watch = Some((clock, slot));
+    }
+
+    /// Runs one fmi2 call with it noted on the clock.
+    #[inline]
+    fn watched<R>(&self, call: Call, time: Option<f64>, f: impl FnOnce() -> R) -> R {
+        if let Some((clock, slot)) = &self.watch {
+            clock.enter(*slot, call, time);
+        }
+        let result = f();
+        if let Some((clock, slot)) = &self.watch {
+            clock.leave(*slot);
+        }
+        result
+    }
+
+    /// The instance has reached communication point `t`.
+    fn reached(&self, t: f64) {
+        if let Some((clock, slot)) = &self.watch {
+            clock.reached(*slot, t);
+        }
     }
 
     pub fn last_message(&self) -> Option<String> {
@@ -258,7 +287,9 @@ impl Instance {
     pub fn setup_experiment(&self, start: f64) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = unsafe { (f.setup_experiment)(self.component, fmi2_sys::FALSE, 0.0, start, fmi2_sys::FALSE, 0.0) };
+        let status = self.watched(Call::SetupExperiment, Some(start), || unsafe {
+            (f.setup_experiment)(self.component, fmi2_sys::FALSE, 0.0, start, fmi2_sys::FALSE, 0.0)
+        });
         self.check_with("fmi2SetupExperiment", status, || {
             format!("toleranceDefined = false, startTime = {start}, stopTimeDefined = false")
         })
@@ -267,20 +298,24 @@ impl Instance {
     pub fn enter_initialization_mode(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        self.check("fmi2EnterInitializationMode", unsafe { (f.enter_initialization_mode)(self.component) })
+        let status =
+            self.watched(Call::EnterInitializationMode, None, || unsafe { (f.enter_initialization_mode)(self.component) });
+        self.check("fmi2EnterInitializationMode", status)
     }
 
     pub fn exit_initialization_mode(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        self.check("fmi2ExitInitializationMode", unsafe { (f.exit_initialization_mode)(self.component) })
+        let status = self.watched(Call::ExitInitializationMode, None, || unsafe { (f.exit_initialization_mode)(self.component) });
+        self.check("fmi2ExitInitializationMode", status)
     }
 
     pub fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> Result<(), CallError> {
         assert_eq!(vrs.len(), out.len());
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        let status = self
+            .watched(Call::GetReal, None, || unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) });
         self.check_with("fmi2GetReal", status, || format!("vr = {vrs:?}, value = {out:?}"))
     }
 
@@ -288,7 +323,8 @@ impl Instance {
         assert_eq!(vrs.len(), values.len());
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        let status = self
+            .watched(Call::SetReal, None, || unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) });
         self.check_with("fmi2SetReal", status, || format!("vr = {vrs:?}, value = {values:?}"))
     }
 
@@ -304,14 +340,16 @@ impl Instance {
             Kind::Integer => {
                 let mut v = [0];
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = unsafe { (f.get_integer)(self.component, &vr, 1, v.as_mut_ptr()) };
+                let status =
+                    self.watched(Call::GetInteger, None, || unsafe { (f.get_integer)(self.component, &vr, 1, v.as_mut_ptr()) });
                 self.check_with("fmi2GetInteger", status, || format!("vr = [{vr}], value = {v:?}"))?;
                 Ok(v[0] as f64)
             }
             Kind::Boolean => {
                 let mut v = [0];
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = unsafe { (f.get_boolean)(self.component, &vr, 1, v.as_mut_ptr()) };
+                let status =
+                    self.watched(Call::GetBoolean, None, || unsafe { (f.get_boolean)(self.component, &vr, 1, v.as_mut_ptr()) });
                 self.check_with("fmi2GetBoolean", status, || format!("vr = [{vr}], value = {v:?}"))?;
                 Ok((v[0] != 0) as i32 as f64)
             }
@@ -327,13 +365,13 @@ impl Instance {
             Value::Real(x) => self.set_real(&[vr], &[*x]),
             Value::Integer(i) => {
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = unsafe { (f.set_integer)(self.component, &vr, 1, i) };
+                let status = self.watched(Call::SetInteger, None, || unsafe { (f.set_integer)(self.component, &vr, 1, i) });
                 self.check_with("fmi2SetInteger", status, || format!("vr = [{vr}], value = [{i}]"))
             }
             Value::Boolean(b) => {
                 let v = *b as c_int;
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = unsafe { (f.set_boolean)(self.component, &vr, 1, &v) };
+                let status = self.watched(Call::SetBoolean, None, || unsafe { (f.set_boolean)(self.component, &vr, 1, &v) });
                 self.check_with("fmi2SetBoolean", status, || format!("vr = [{vr}], value = [{v}]"))
             }
             Value::String(text) => {
@@ -345,7 +383,7 @@ impl Instance {
                 })?;
                 let p = s.as_ptr();
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = unsafe { (f.set_string)(self.component, &vr, 1, &p) };
+                let status = self.watched(Call::SetString, None, || unsafe { (f.set_string)(self.component, &vr, 1, &p) });
                 self.check_with("fmi2SetString", status, || format!("vr = [{vr}], value = [{text:?}]"))
             }
         }
@@ -365,7 +403,8 @@ impl Instance {
     pub fn do_step(&self, t: f64, h: f64) -> Result<Step, CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = unsafe { (f.do_step)(self.component, t, h, fmi2_sys::TRUE) };
+        let status = self.watched(Call::DoStep, Some(t), || unsafe { (f.do_step)(self.component, t, h, fmi2_sys::TRUE) });
+        self.reached(t + h);
         let checked = self.check_with("fmi2DoStep", status, || {
             format!("currentCommunicationPoint = {t}, communicationStepSize = {h}, noSetFMUStatePriorToCurrentPoint = true")
         });
@@ -383,7 +422,8 @@ impl Instance {
     pub fn terminate(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        self.check("fmi2Terminate", unsafe { (f.terminate)(self.component) })
+        let status = self.watched(Call::Terminate, None, || unsafe { (f.terminate)(self.component) });
+        self.check("fmi2Terminate", status)
     }
 
     /// The instance's whole state as bytes (fmi2GetFMUstate, then serialized).
@@ -391,7 +431,8 @@ impl Instance {
         let f = &self.fmu.library.functions;
         let mut state: fmi2_sys::FmuState = std::ptr::null_mut();
         // SAFETY: a live instance; `state` is a valid slot for the FMU to fill.
-        self.check("fmi2GetFMUstate", unsafe { (f.get_fmu_state)(self.component, &mut state) })?;
+        let status = self.watched(Call::GetFmuState, None, || unsafe { (f.get_fmu_state)(self.component, &mut state) });
+        self.check("fmi2GetFMUstate", status)?;
         let mut size = 0usize;
         // SAFETY: a live instance and the state it just gave.
         let status = unsafe { (f.serialized_fmu_state_size)(self.component, state, &mut size) };
@@ -399,9 +440,10 @@ impl Instance {
         let mut bytes = vec![0u8; if sized.is_ok() { size } else { 0 }];
         let written = sized.and_then(|()| {
             // SAFETY: `bytes` holds the `size` bytes the FMU asked for.
-            self.check("fmi2SerializeFMUstate", unsafe {
+            let status = self.watched(Call::SerializeFmuState, None, || unsafe {
                 (f.serialize_fmu_state)(self.component, state, bytes.as_mut_ptr() as *mut fmi2_sys::Byte, size)
-            })
+            });
+            self.check("fmi2SerializeFMUstate", status)
         });
         // SAFETY: the state came from this instance and is freed once.
         let _ = unsafe { (f.free_fmu_state)(self.component, &mut state) };
@@ -413,9 +455,10 @@ impl Instance {
         let f = &self.fmu.library.functions;
         let mut state: fmi2_sys::FmuState = std::ptr::null_mut();
         // SAFETY: a live instance; `bytes` is valid for its length.
-        self.check("fmi2DeSerializeFMUstate", unsafe {
+        let status = self.watched(Call::DeSerializeFmuState, None, || unsafe {
             (f.deserialize_fmu_state)(self.component, bytes.as_ptr() as *const fmi2_sys::Byte, bytes.len(), &mut state)
-        })?;
+        });
+        self.check("fmi2DeSerializeFMUstate", status)?;
         Ok(ReadState(state))
     }
 
@@ -426,7 +469,8 @@ impl Instance {
         let f = &self.fmu.library.functions;
         let result = if set {
             // SAFETY: a live instance and a state it made.
-            self.check("fmi2SetFMUstate", unsafe { (f.set_fmu_state)(self.component, state) })
+            let status = self.watched(Call::SetFmuState, None, || unsafe { (f.set_fmu_state)(self.component, state) });
+            self.check("fmi2SetFMUstate", status)
         } else {
             Ok(())
         };
@@ -439,14 +483,18 @@ impl Instance {
     pub fn set_debug_logging(&self, on: bool) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; no categories are passed.
-        self.check("fmi2SetDebugLogging", unsafe { (f.set_debug_logging)(self.component, on as c_int, 0, std::ptr::null()) })
+        let status = self.watched(Call::SetDebugLogging, None, || unsafe {
+            (f.set_debug_logging)(self.component, on as c_int, 0, std::ptr::null())
+        });
+        self.check("fmi2SetDebugLogging", status)
     }
 
     /// fmi2Reset: back to the state right after instantiation.
     pub fn reset(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        self.check("fmi2Reset", unsafe { (f.reset)(self.component) })
+        let status = self.watched(Call::Reset, None, || unsafe { (f.reset)(self.component) });
+        self.check("fmi2Reset", status)
     }
 }
 

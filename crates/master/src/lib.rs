@@ -7,14 +7,17 @@
 //! client of it; it knows no particular model.
 
 pub mod archive;
+pub mod clock;
 pub mod fmu;
 pub mod input;
 pub mod instance;
+pub mod isolate;
 pub mod observer;
 pub mod parallel;
 pub mod plot;
 pub mod results;
 pub mod run;
+pub mod shared;
 pub mod spec;
 pub mod study;
 pub mod system;

@@ -45,6 +45,12 @@ pub enum Ended {
         time: f64,
         error: CallError,
     },
+    /// The process that ran the engine died or hung (an isolated run):
+    /// `cause` names the instance, its call and the signal.
+    Crashed {
+        time: f64,
+        cause: String,
+    },
 }
 
 pub trait Observer {

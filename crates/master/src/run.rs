@@ -30,6 +30,8 @@ pub struct Settings {
     pub allow_nonfinite: bool,
     /// End the process, keeping the rows so far, when one doStep takes longer.
     pub step_timeout: Option<Duration>,
+    /// Run the engine in a child process (see [`crate::isolate`]).
+    pub isolate: bool,
 }
 
 /// Unconnected inputs fed from a table, interpolated in time.
@@ -55,9 +57,11 @@ pub struct Run {
     pub inputs: Option<BoundInputs>,
     pub allow_nonfinite: bool,
     pub step_timeout: Option<Duration>,
+    pub isolate: bool,
 }
 
 /// What a finished run reports.
+#[derive(Debug)]
 pub struct Report {
     pub simulated: f64,
     pub wall: f64,
@@ -143,6 +147,7 @@ impl Run {
             inputs,
             allow_nonfinite: settings.allow_nonfinite,
             step_timeout: settings.step_timeout,
+            isolate: settings.isolate,
         })
     }
 
@@ -155,6 +160,20 @@ impl Run {
     /// stop or the first failure. The observers see every point they want;
     /// a failure of the run itself is in the report, not an `Err`.
     pub fn execute(&self, system: &System, observers: &mut [&mut dyn Observer]) -> Result<Report, Error> {
+        if self.isolate {
+            crate::isolate::execute(self, system, observers)
+        } else {
+            self.execute_here(system, observers, self.step_timeout)
+        }
+    }
+
+    /// [`Run::execute`] in this process, with a watchdog thread when `step_timeout` is given.
+    pub(crate) fn execute_here(
+        &self,
+        system: &System,
+        observers: &mut [&mut dyn Observer],
+        step_timeout: Option<Duration>,
+    ) -> Result<Report, Error> {
         let initial: Vec<_> = self.inputs.iter().flat_map(|i| i.at(self.start)).collect();
         system.initialize(self.start, &self.parameters, &initial)?;
         let columns: Vec<Column> = system.outputs().into_iter().map(|(name, unit)| Column { name, unit }).collect();
@@ -163,7 +182,7 @@ impl Run {
         }
         system.allow_nonfinite.set(self.allow_nonfinite);
         let began = Instant::now();
-        let watchdog = self.step_timeout.map(|limit| Watchdog::start(system, observers, limit));
+        let watchdog = step_timeout.map(|limit| Watchdog::start(system, observers, limit));
         let (steps, ended) = if self.scheme == Scheme::Jacobi && self.threads > 1 {
             let board = Team::board(system.instances());
             std::thread::scope(|scope| {
@@ -183,7 +202,10 @@ impl Run {
         }
         let simulated = match &ended {
             Ended::Completed => self.stop - self.start,
-            Ended::Stopped { time } | Ended::TerminatedBy { time, .. } | Ended::Failed { time, .. } => time - self.start,
+            Ended::Stopped { time }
+            | Ended::TerminatedBy { time, .. }
+            | Ended::Failed { time, .. }
+            | Ended::Crashed { time, .. } => time - self.start,
         };
         Ok(Report { simulated, wall, steps, ended })
     }
@@ -261,14 +283,16 @@ impl Watchdog {
             let poll = (limit / 10).clamp(Duration::from_millis(1), Duration::from_millis(50));
             while !quit.load(Ordering::Relaxed) {
                 std::thread::sleep(poll);
-                if let Some((instance, t, running)) = clock.overdue(limit) {
+                if let Some(hung) = clock.overdue(limit) {
                     for rescue in &rescues {
                         rescue();
                     }
                     eprintln!(
-                        "master: {}: fmi2DoStep from t = {t} has not returned after {running:.1} s (--step-timeout {} s); \
+                        "master: {}: fmi2DoStep from t = {} has not returned after {:.1} s (--step-timeout {} s); \
                          the rows so far are written",
-                        names.get(instance).map_or("an instance", String::as_str),
+                        names.get(hung.instance).map_or("an instance", String::as_str),
+                        hung.time,
+                        hung.for_seconds,
                         limit.as_secs_f64()
                     );
                     std::process::exit(1);

@@ -421,18 +421,41 @@ pub fn run_case(system: &System, study: &Study, k: usize, series: Option<&Path>)
             Ok(statistics.iter().map(|s| s.value()).collect())
         }
         Ended::Failed { time, error } => Err(format!("at t = {time}: {error}")),
+        Ended::Crashed { time, cause } => Err(format!("at t = {time}: {cause}")),
     }
 }
 
-/// Runs the cases `todo` of `study` on `jobs` threads (see [`run_cases`]);
-/// `done` gets each case's outcome in case order.
+/// How a study's cases run in worker processes (see [`crate::isolate::run_cases`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Isolation {
+    /// A case whose doStep takes longer fails.
+    pub step_timeout: Option<std::time::Duration>,
+}
+
+/// Runs the cases `todo` of `study` on `jobs` threads (see [`run_cases`]),
+/// or with `isolation` on `jobs` worker processes; `done` gets each
+/// case's outcome in case order.
 pub fn run_study(
     study: &Study,
     todo: std::ops::Range<usize>,
     jobs: usize,
     series: Option<&Path>,
+    isolation: Option<Isolation>,
     done: impl FnMut(usize, &Outcome) -> Result<(), Error> + Send,
 ) -> Result<(), Error> {
+    if let Some(isolation) = isolation {
+        return crate::isolate::run_cases(
+            todo,
+            jobs,
+            (study.system.as_path(), study.variant.as_deref()),
+            |system, k| {
+                let path = series.map(|dir| dir.join(format!("{k}.csv")));
+                run_case(system, study, k, path.as_deref())
+            },
+            isolation.step_timeout,
+            done,
+        );
+    }
     run_cases(
         todo,
         jobs,

@@ -16,6 +16,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use crate::archive::{unpack, Budget, Unpacked};
+use crate::clock::CallClock;
 use crate::fmu::{Fmu, ScalarVariable};
 use crate::instance::{CallError, Instance, Logging, Relayed, Step};
 use crate::parallel::Team;
@@ -125,8 +126,9 @@ pub struct System {
     pub defaults: Defaults,
     /// Whether a NaN or infinite output may go on into inputs and results.
     pub allow_nonfinite: std::cell::Cell<bool>,
-    /// Which doStep is running since when, for a watchdog.
-    pub clock: Arc<StepClock>,
+    /// Which instance's call is running since when, for a watchdog or the
+    /// parent of an isolated run.
+    pub clock: Arc<CallClock>,
     /// Where the system description came from, for packing it.
     pub source: Option<Source>,
     /// The unpacked .ssp, kept while the FMUs are in use.
@@ -141,42 +143,6 @@ pub struct Source {
     pub ssd: String,
     /// Relative to `dir`.
     pub files: Vec<std::path::PathBuf>,
-}
-
-/// The doStep in progress, for a watchdog on another thread.
-#[derive(Default)]
-pub struct StepClock {
-    /// Microseconds since the clock's epoch when it began; 0 when none runs.
-    started: std::sync::atomic::AtomicU64,
-    instance: std::sync::atomic::AtomicUsize,
-    time: std::sync::atomic::AtomicU64,
-    epoch: std::sync::OnceLock<std::time::Instant>,
-}
-
-impl StepClock {
-    fn now(&self) -> u64 {
-        self.epoch.get_or_init(std::time::Instant::now).elapsed().as_micros() as u64 + 1
-    }
-
-    fn begin(&self, instance: usize, t: f64) {
-        use std::sync::atomic::Ordering::Relaxed;
-        self.instance.store(instance, Relaxed);
-        self.time.store(t.to_bits(), Relaxed);
-        self.started.store(self.now(), Relaxed);
-    }
-
-    fn end(&self) {
-        self.started.store(0, std::sync::atomic::Ordering::Relaxed);
-    }
-
-    /// The instance, communication point and seconds of a doStep running longer than `limit`.
-    pub fn overdue(&self, limit: std::time::Duration) -> Option<(usize, f64, f64)> {
-        use std::sync::atomic::Ordering::Relaxed;
-        let started = self.started.load(Relaxed);
-        let running = self.now().saturating_sub(started) as f64 * 1e-6;
-        (started != 0 && running > limit.as_secs_f64())
-            .then(|| (self.instance.load(Relaxed), f64::from_bits(self.time.load(Relaxed)), running))
-    }
 }
 
 #[derive(Default)]
@@ -321,6 +287,7 @@ impl System {
         logging: Logging,
     ) -> Result<System, Error> {
         let mut components = Vec::with_capacity(spec.components.len());
+        let clock = Arc::new(CallClock::new(spec.components.len())?);
         for c in &spec.components {
             let fmu = match fmus.get(&c.source) {
                 Some(f) => f.clone(),
@@ -348,7 +315,8 @@ impl System {
                 })
                 .collect();
             let real_outputs = outputs.iter().all(|o| o.kind == Kind::Real).then(|| outputs.iter().map(|o| o.vr).collect());
-            let instance = Instance::new(fmu, &c.name, logging_on, logging.clone())?;
+            let mut instance = Instance::new(fmu, &c.name, logging_on, logging.clone())?;
+            instance.watch(clock.clone(), components.len());
             components.push(Component { name: c.name.clone(), instance, outputs, real_outputs });
         }
         let mut system = System {
@@ -361,7 +329,7 @@ impl System {
             bindings: vec![],
             defaults: Defaults { start: spec.start_time, stop: spec.stop_time, step: spec.step, scheme: spec.scheme },
             allow_nonfinite: false.into(),
-            clock: Arc::default(),
+            clock,
             source: None,
             _unpacked: None,
         };
@@ -594,6 +562,15 @@ impl System {
         }
     }
 
+    /// Notes every call on `clock` from now on: one a parent process made
+    /// before forking this one, to read what its child is running.
+    pub fn watch_on(&mut self, clock: Arc<CallClock>) {
+        for (k, c) in self.components.iter_mut().enumerate() {
+            c.instance.watch(clock.clone(), k);
+        }
+        self.clock = clock;
+    }
+
     /// Every instance back to the state right after instantiation
     /// (fmi2Reset), to run the system again without loading it again.
     pub fn reset(&self) -> Result<(), CallError> {
@@ -673,32 +650,22 @@ impl System {
         match (scheme, team) {
             (Scheme::Jacobi, Some(team)) => {
                 self.run_plan(&mut self.plan.borrow_mut())?;
-                // The team's steps overlap: the clock names the first.
-                self.clock.begin(0, t);
-                let stepped = team.step(t, h, |c, result| {
+                team.step(t, h, |c, result| {
                     note(c, result?);
                     Ok(())
-                });
-                self.clock.end();
-                stepped?;
+                })?;
             }
             (Scheme::Jacobi, None) => {
                 // Every input from the outputs of the last point, then every step.
                 self.run_plan(&mut self.plan.borrow_mut())?;
                 for (c, component) in self.components.iter().enumerate() {
-                    self.clock.begin(c, t);
-                    let step = component.instance.do_step(t, h);
-                    self.clock.end();
-                    note(c, step?);
+                    note(c, component.instance.do_step(t, h)?);
                 }
             }
             (Scheme::GaussSeidel, _) => {
                 for &c in &self.order {
                     self.run_plan(&mut self.plans_into[c].borrow_mut())?;
-                    self.clock.begin(c, t);
-                    let step = self.components[c].instance.do_step(t, h);
-                    self.clock.end();
-                    note(c, step?);
+                    note(c, self.components[c].instance.do_step(t, h)?);
                 }
             }
         }

@@ -332,6 +332,7 @@ pub fn run_case(system: &System, case: &Case) -> Result<Measures, Error> {
         Ended::Completed => Err(Error::new("the run ended before the measured periods did")),
         Ended::TerminatedBy { instance, time } => Err(Error::new(format!("{instance} ended the simulation early at {time}"))),
         Ended::Failed { time, error } => Err(Error::new(format!("at t = {time}: {error}"))),
+        Ended::Crashed { time, cause } => Err(Error::new(format!("at t = {time}: {cause}"))),
     }
 }
 

@@ -25,7 +25,13 @@ pub fn run(systems: &Path, out: &Path, kp: Option<f64>, jobs: usize) -> Result<(
 
 /// The same with a chamber model of choice; PZ's poles are the ones tuned
 /// for it.
-pub fn run_with(systems: &Path, out: &Path, kp: Option<f64>, jobs: usize, model: ThermalModel) -> Result<(Vec<Measures>, f64), Error> {
+pub fn run_with(
+    systems: &Path,
+    out: &Path,
+    kp: Option<f64>,
+    jobs: usize,
+    model: ThermalModel,
+) -> Result<(Vec<Measures>, f64), Error> {
     let case = |variant: Variant, controller, frequency, gain| {
         let mut case = Case::on(variant, controller, frequency, gain);
         let poles = variant.tuned(model);

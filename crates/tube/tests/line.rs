@@ -52,12 +52,18 @@ fn a_pressure_step_reaches_the_blocked_end_after_l_over_c() {
         let mut tube = Tube::new(p, P0);
         let dp = 1e4;
         let mut arrival = None;
-        drive(&mut tube, (3.0 * p.delay() / H) as usize, |t| if t > 0.0 { P0 + dp } else { P0 }, None, |t, tube, _, _| {
-            // At a closed end the pressure is the arriving wave; it doubles the step.
-            if arrival.is_none() && tube.waves()[1] > P0 + dp {
-                arrival = Some(t);
-            }
-        });
+        drive(
+            &mut tube,
+            (3.0 * p.delay() / H) as usize,
+            |t| if t > 0.0 { P0 + dp } else { P0 },
+            None,
+            |t, tube, _, _| {
+                // At a closed end the pressure is the arriving wave; it doubles the step.
+                if arrival.is_none() && tube.waves()[1] > P0 + dp {
+                    arrival = Some(t);
+                }
+            },
+        );
         let arrival = arrival.expect("the step never arrived");
         println!("L = {length} m, {model:?}: arrival {arrival:.5} s, L/c = {:.5} s", p.delay());
         assert!((arrival - p.delay()).abs() <= H, "arrival {arrival} vs L/c {}", p.delay());
@@ -138,9 +144,15 @@ fn first_resonance_is_the_quarter_wave_mode() {
         let mut tube = Tube::new(p, P0);
         // Ring the line with a step and time its zero crossings at the closed end.
         let mut samples = Vec::new();
-        drive(&mut tube, (12.0 * 4.0 * p.delay() / H) as usize, |t| if t > 0.0 { P0 + 1e3 } else { P0 }, None, |t, tube, _, _| {
-            samples.push((t, tube.waves()[1] - (P0 + 1e3)));
-        });
+        drive(
+            &mut tube,
+            (12.0 * 4.0 * p.delay() / H) as usize,
+            |t| if t > 0.0 { P0 + 1e3 } else { P0 },
+            None,
+            |t, tube, _, _| {
+                samples.push((t, tube.waves()[1] - (P0 + 1e3)));
+            },
+        );
         let crossings: Vec<f64> = samples
             .windows(2)
             .filter(|w| w[0].1 < 0.0 && w[1].1 >= 0.0)
@@ -272,7 +284,11 @@ fn blocked_end_response_against_bergh_tijdeman() {
                 continue;
             }
             let (sim, bt) = (blocked_gain_with(p, f), bergh_tijdeman(&p, f));
-            println!("L = {length} m, {f:.1} Hz ({:.2}·c/4L): model 0 {sim:.3}, Bergh–Tijdeman {bt:.3}, ratio {:.3}", 0.15 * k as f64, sim / bt);
+            println!(
+                "L = {length} m, {f:.1} Hz ({:.2}·c/4L): model 0 {sim:.3}, Bergh–Tijdeman {bt:.3}, ratio {:.3}",
+                0.15 * k as f64,
+                sim / bt
+            );
             assert!((sim / bt - 1.0).abs() < 0.10, "L = {length}, f = {f}: {sim} vs {bt}");
         }
     }
@@ -301,12 +317,18 @@ fn steady_flow_with(p: TubeParams, dp: f64) -> (f64, TubeParams) {
     let steps = (4.0 / H) as usize;
     let mut flow = 0.0;
     let mut n = 0;
-    drive(&mut tube, steps, |_| hi, Some(&|_| lo), |t, _, a, _| {
-        if t > 3.9 {
-            flow += a.mdot;
-            n += 1;
-        }
-    });
+    drive(
+        &mut tube,
+        steps,
+        |_| hi,
+        Some(&|_| lo),
+        |t, _, a, _| {
+            if t > 3.9 {
+                flow += a.mdot;
+                n += 1;
+            }
+        },
+    );
     (flow / n as f64, p)
 }
 

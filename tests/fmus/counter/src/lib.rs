@@ -2,7 +2,7 @@
 //! returns fmi2Error, one reaching stop_at ends the simulation (fmi2Discard
 //! with fmi2Terminated). Hostile on request: a step ending after nan_at
 //! gives y = NaN with fmi2OK, after crash_at kills the process with
-//! SIGSEGV, after hang_at never returns.
+//! SIGSEGV, after abort_at aborts it (SIGABRT), after hang_at never returns.
 
 use fmi2_export::{Context, DefaultExperiment, ModelInfo, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
@@ -15,12 +15,13 @@ pub struct Counter {
     stop_at: f64,
     nan_at: f64,
     crash_at: f64,
+    abort_at: f64,
     hang_at: f64,
 }
 
 type Var = Variable<Counter>;
 
-static VARIABLES: [Variable<Counter>; 7] = [
+static VARIABLES: [Variable<Counter>; 8] = [
     Var::input("u", |m| &mut m.u, 1.0).describe("Rate"),
     Var::output("y", |m| &mut m.y).describe("Integral of u").depends_on(&[]),
     Var::parameter("fail_at", |m| &mut m.fail_at, 1e9).unit("s").describe("A step ending after this fails"),
@@ -29,6 +30,7 @@ static VARIABLES: [Variable<Counter>; 7] = [
     Var::parameter("crash_at", |m| &mut m.crash_at, 1e9)
         .unit("s")
         .describe("A step ending after this kills the process (SIGSEGV)"),
+    Var::parameter("abort_at", |m| &mut m.abort_at, 1e9).unit("s").describe("A step ending after this aborts the process"),
     Var::parameter("hang_at", |m| &mut m.hang_at, 1e9).unit("s").describe("A step ending after this never returns"),
 ];
 
@@ -56,8 +58,16 @@ impl StaticModel for Counter {
         }
         let end = t + h;
         if end > self.crash_at + 1e-12 {
-            // SAFETY: raising a signal is always sound; the point is the crash.
-            unsafe { libc::raise(libc::SIGSEGV) };
+            // The default action, not the host's handler (Rust's own returns
+            // from a raised SIGSEGV): the process dies here.
+            // SAFETY: setting a default action and raising a signal are always sound; the point is the crash.
+            unsafe {
+                libc::signal(libc::SIGSEGV, libc::SIG_DFL);
+                libc::raise(libc::SIGSEGV);
+            }
+        }
+        if end > self.abort_at + 1e-12 {
+            std::process::abort();
         }
         if end > self.hang_at + 1e-12 {
             // Hang: the point of this parameter.
