@@ -173,7 +173,6 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
         input: cli.input.clone(),
         allow_nonfinite: cli.allow_nonfinite,
         step_timeout,
-        isolate: cli.isolate,
     };
     let run = Run::new(&system, &settings)?;
     let outputs: Vec<Column> = system.outputs().into_iter().map(|(name, unit)| Column { name, unit }).collect();
@@ -217,7 +216,11 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
     if let Some(p) = plotter.as_mut() {
         observers.push(p);
     }
-    let report = run.execute(&system, &mut observers)?;
+    let report = if cli.isolate {
+        master::isolate::execute(&run, &system, &mut observers)?
+    } else {
+        run.execute(&system, &mut observers)?
+    };
     let instances = system.components.len();
     eprintln!(
         "simulated {:.6} s in {:.3} s wall time (real-time factor {:.1}), {} steps of {instances} instance{}",

@@ -298,15 +298,16 @@ impl Instance {
     pub fn enter_initialization_mode(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status =
-            self.watched(Call::EnterInitializationMode, None, || unsafe { (f.enter_initialization_mode)(self.component) });
+        let call = || unsafe { (f.enter_initialization_mode)(self.component) };
+        let status = self.watched(Call::EnterInitializationMode, None, call);
         self.check("fmi2EnterInitializationMode", status)
     }
 
     pub fn exit_initialization_mode(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = self.watched(Call::ExitInitializationMode, None, || unsafe { (f.exit_initialization_mode)(self.component) });
+        let call = || unsafe { (f.exit_initialization_mode)(self.component) };
+        let status = self.watched(Call::ExitInitializationMode, None, call);
         self.check("fmi2ExitInitializationMode", status)
     }
 
@@ -314,8 +315,8 @@ impl Instance {
         assert_eq!(vrs.len(), out.len());
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = self
-            .watched(Call::GetReal, None, || unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) });
+        let call = || unsafe { (f.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        let status = self.watched(Call::GetReal, None, call);
         self.check_with("fmi2GetReal", status, || format!("vr = {vrs:?}, value = {out:?}"))
     }
 
@@ -323,8 +324,8 @@ impl Instance {
         assert_eq!(vrs.len(), values.len());
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = self
-            .watched(Call::SetReal, None, || unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) });
+        let call = || unsafe { (f.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr()) };
+        let status = self.watched(Call::SetReal, None, call);
         self.check_with("fmi2SetReal", status, || format!("vr = {vrs:?}, value = {values:?}"))
     }
 
@@ -340,16 +341,16 @@ impl Instance {
             Kind::Integer => {
                 let mut v = [0];
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status =
-                    self.watched(Call::GetInteger, None, || unsafe { (f.get_integer)(self.component, &vr, 1, v.as_mut_ptr()) });
+                let call = || unsafe { (f.get_integer)(self.component, &vr, 1, v.as_mut_ptr()) };
+                let status = self.watched(Call::GetInteger, None, call);
                 self.check_with("fmi2GetInteger", status, || format!("vr = [{vr}], value = {v:?}"))?;
                 Ok(v[0] as f64)
             }
             Kind::Boolean => {
                 let mut v = [0];
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status =
-                    self.watched(Call::GetBoolean, None, || unsafe { (f.get_boolean)(self.component, &vr, 1, v.as_mut_ptr()) });
+                let call = || unsafe { (f.get_boolean)(self.component, &vr, 1, v.as_mut_ptr()) };
+                let status = self.watched(Call::GetBoolean, None, call);
                 self.check_with("fmi2GetBoolean", status, || format!("vr = [{vr}], value = {v:?}"))?;
                 Ok((v[0] != 0) as i32 as f64)
             }
@@ -365,13 +366,15 @@ impl Instance {
             Value::Real(x) => self.set_real(&[vr], &[*x]),
             Value::Integer(i) => {
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = self.watched(Call::SetInteger, None, || unsafe { (f.set_integer)(self.component, &vr, 1, i) });
+                let call = || unsafe { (f.set_integer)(self.component, &vr, 1, i) };
+                let status = self.watched(Call::SetInteger, None, call);
                 self.check_with("fmi2SetInteger", status, || format!("vr = [{vr}], value = [{i}]"))
             }
             Value::Boolean(b) => {
                 let v = *b as c_int;
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = self.watched(Call::SetBoolean, None, || unsafe { (f.set_boolean)(self.component, &vr, 1, &v) });
+                let call = || unsafe { (f.set_boolean)(self.component, &vr, 1, &v) };
+                let status = self.watched(Call::SetBoolean, None, call);
                 self.check_with("fmi2SetBoolean", status, || format!("vr = [{vr}], value = [{v}]"))
             }
             Value::String(text) => {
@@ -383,7 +386,8 @@ impl Instance {
                 })?;
                 let p = s.as_ptr();
                 // SAFETY: a live instance; buffers of the lengths given (see the note above).
-                let status = self.watched(Call::SetString, None, || unsafe { (f.set_string)(self.component, &vr, 1, &p) });
+                let call = || unsafe { (f.set_string)(self.component, &vr, 1, &p) };
+                let status = self.watched(Call::SetString, None, call);
                 self.check_with("fmi2SetString", status, || format!("vr = [{vr}], value = [{text:?}]"))
             }
         }
@@ -403,7 +407,8 @@ impl Instance {
     pub fn do_step(&self, t: f64, h: f64) -> Result<Step, CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = self.watched(Call::DoStep, Some(t), || unsafe { (f.do_step)(self.component, t, h, fmi2_sys::TRUE) });
+        let call = || unsafe { (f.do_step)(self.component, t, h, fmi2_sys::TRUE) };
+        let status = self.watched(Call::DoStep, Some(t), call);
         self.reached(t + h);
         let checked = self.check_with("fmi2DoStep", status, || {
             format!("currentCommunicationPoint = {t}, communicationStepSize = {h}, noSetFMUStatePriorToCurrentPoint = true")
@@ -422,7 +427,8 @@ impl Instance {
     pub fn terminate(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = self.watched(Call::Terminate, None, || unsafe { (f.terminate)(self.component) });
+        let call = || unsafe { (f.terminate)(self.component) };
+        let status = self.watched(Call::Terminate, None, call);
         self.check("fmi2Terminate", status)
     }
 
@@ -431,7 +437,8 @@ impl Instance {
         let f = &self.fmu.library.functions;
         let mut state: fmi2_sys::FmuState = std::ptr::null_mut();
         // SAFETY: a live instance; `state` is a valid slot for the FMU to fill.
-        let status = self.watched(Call::GetFmuState, None, || unsafe { (f.get_fmu_state)(self.component, &mut state) });
+        let call = || unsafe { (f.get_fmu_state)(self.component, &mut state) };
+        let status = self.watched(Call::GetFmuState, None, call);
         self.check("fmi2GetFMUstate", status)?;
         let mut size = 0usize;
         // SAFETY: a live instance and the state it just gave.
@@ -469,7 +476,8 @@ impl Instance {
         let f = &self.fmu.library.functions;
         let result = if set {
             // SAFETY: a live instance and a state it made.
-            let status = self.watched(Call::SetFmuState, None, || unsafe { (f.set_fmu_state)(self.component, state) });
+            let call = || unsafe { (f.set_fmu_state)(self.component, state) };
+            let status = self.watched(Call::SetFmuState, None, call);
             self.check("fmi2SetFMUstate", status)
         } else {
             Ok(())
@@ -493,7 +501,8 @@ impl Instance {
     pub fn reset(&self) -> Result<(), CallError> {
         let f = &self.fmu.library.functions;
         // SAFETY: a live instance; buffers of the lengths given (see the note above).
-        let status = self.watched(Call::Reset, None, || unsafe { (f.reset)(self.component) });
+        let call = || unsafe { (f.reset)(self.component) };
+        let status = self.watched(Call::Reset, None, call);
         self.check("fmi2Reset", status)
     }
 }

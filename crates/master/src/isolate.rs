@@ -6,7 +6,7 @@
 //! writer keeps every row the child completed) and, when the child dies,
 //! names the instance, call and time from the clock.
 //!
-//! A study runs each of its workers as such a child ([`run_cases`]): a
+//! A study can run each of its workers as such a child ([`run_cases`]): a
 //! crashed case is recorded as failed and a new worker takes the next.
 //!
 //! Forking is sound only in a process with one thread; both entry points
@@ -363,7 +363,7 @@ pub fn execute(run: &Run, system: &System, observers: &mut [&mut dyn Observer]) 
         fork(|| {
             let mut forward = Forward { ring: &ring, wanted: &wanted, at: Cell::new((0, false)) };
             let outcome =
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run.execute_here(system, &mut [&mut forward], None)))
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run.execute_with(system, &mut [&mut forward], None)))
                     .unwrap_or_else(|_| Err(Error::new("the isolated run panicked in the master (a bug)")));
             ring.put_report(&encode_report(&outcome));
         })?
@@ -499,7 +499,7 @@ fn read_outcome(from: &mut std::fs::File) -> Option<Result<Vec<f64>, String>> {
 
 /// Runs cases `todo` of one system (path and variant) on `jobs` worker
 /// processes, each loading the system once and resetting it between its
-/// cases, as [`crate::study::run_cases`] does on threads. A worker that
+/// cases, as the study runner does on threads. A worker that
 /// crashes, or hangs past `step_timeout`, fails its case with the
 /// instance, call and time that killed it; a new worker takes the next
 /// case. `done` gets every outcome in case order.

@@ -30,8 +30,6 @@ pub struct Settings {
     pub allow_nonfinite: bool,
     /// End the process, keeping the rows so far, when one doStep takes longer.
     pub step_timeout: Option<Duration>,
-    /// Run the engine in a child process (see [`crate::isolate`]).
-    pub isolate: bool,
 }
 
 /// Unconnected inputs fed from a table, interpolated in time.
@@ -57,7 +55,6 @@ pub struct Run {
     pub inputs: Option<BoundInputs>,
     pub allow_nonfinite: bool,
     pub step_timeout: Option<Duration>,
-    pub isolate: bool,
 }
 
 /// What a finished run reports.
@@ -147,7 +144,6 @@ impl Run {
             inputs,
             allow_nonfinite: settings.allow_nonfinite,
             step_timeout: settings.step_timeout,
-            isolate: settings.isolate,
         })
     }
 
@@ -159,16 +155,14 @@ impl Run {
     /// Initializes the system and steps it to the stop time, an observer's
     /// stop or the first failure. The observers see every point they want;
     /// a failure of the run itself is in the report, not an `Err`.
+    /// A watchdog thread ends the process when a doStep outlasts the
+    /// step timeout. (`isolate::execute` runs the same in a child process.)
     pub fn execute(&self, system: &System, observers: &mut [&mut dyn Observer]) -> Result<Report, Error> {
-        if self.isolate {
-            crate::isolate::execute(self, system, observers)
-        } else {
-            self.execute_here(system, observers, self.step_timeout)
-        }
+        self.execute_with(system, observers, self.step_timeout)
     }
 
-    /// [`Run::execute`] in this process, with a watchdog thread when `step_timeout` is given.
-    pub(crate) fn execute_here(
+    /// [`Run::execute`] with the watchdog's limit given: none in an isolated child, whose parent watches.
+    pub fn execute_with(
         &self,
         system: &System,
         observers: &mut [&mut dyn Observer],
