@@ -29,8 +29,12 @@ stop_time = {stop}
 [random]
 count = {cases}
 seed = 7
-"tube_a.length" = {{ uniform = [0.5, 5.0] }}
-"controller.Kp" = {{ uniform = [3.0, 7.0] }}
+[[random.variable]]
+variable = "tube_a.length"
+uniform = [0.5, 5.0]
+[[random.variable]]
+variable = "controller.Kp"
+uniform = [3.0, 7.0]
 [ties]
 "tube_b.length" = "tube_a.length"
 [[metric]]
