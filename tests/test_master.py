@@ -547,3 +547,46 @@ def test_system_level_parameter_bindings_reach_components_and_override_theirs(tm
     chain.write_text(text.replace("  </ssd:System>", binding.format(name="stop_at")))
     refused = master("run", chain, check=False)
     assert refused.returncode == 1 and 'system parameter "stop_at" names no component' in refused.stderr, refused.stderr
+
+
+THESIS_METRIC_STUDY = """system = "{system}"
+stop_time = 30.0
+[[case]]
+"controller.mode" = 2
+"controller.ref_frequency" = 2.5
+[[metric]]
+name = "thesis"
+kind = "thesis"
+[[metric]]
+name = "x_max"
+kind = "maxabs"
+signal = "cylinder.x"
+"""
+
+
+def test_a_study_file_can_use_the_rigs_thesis_metric_but_master_knows_no_rig(tmp_path):
+    study = tmp_path / "pz.toml"
+    study.write_text(THESIS_METRIC_STUDY.format(system=ssp_path("rig")))
+    refused = master("study", study, "--out", tmp_path / "m", check=False)
+    assert refused.returncode == 1 and 'unknown kind "thesis"; the kinds are rms, maxabs, mean, final, integral' in refused.stderr
+    rig("study", study, "--out", tmp_path / "r")
+    with open(tmp_path / "r" / "results.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["status"] == "ok" and float(row["thesis.settled_at"]) >= 3.0 and row["thesis.unsettled"] == "0"
+    assert 0 < float(row["thesis.eta_cylinder"]) < 1 and 0 < float(row["thesis.e_rms"]) < float(row["thesis.e_max"])
+    assert float(row["x_max"]) > 0.05, "the engine's metrics run beside the rig's"
+
+
+def test_the_thesis_results_tables_hold_the_summarys_numbers(tmp_path):
+    out = tmp_path / "thesis"
+    rig("study", "thesis", "--out", out, "--systems", REPO / "fmu", "--jobs", 2)
+    with open(out / "summary.csv") as f:
+        summary = list(csv.DictReader(f))
+    with open(out / "results.csv") as f:
+        results = list(csv.DictReader(f))
+    with open(out / "scan-results.csv") as f:
+        scan = list(csv.DictReader(f))
+    assert len(results) == 18 and len(scan) == 60 and all(r["status"] == "ok" for r in results + scan)
+    for s, r in zip(summary, results):
+        assert float(s["e_rms_m"]) == float(r["thesis.e_rms"]) and float(s["frequency_hz"]) == float(r["controller.ref_frequency"])
+        assert float(s["eta_cylinder"]) == round(float(r["thesis.eta_cylinder"]), 5)

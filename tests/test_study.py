@@ -159,3 +159,31 @@ def test_the_readme_tube_sweep_runs(tmp_path):
     table = rows(tmp_path / "results.csv")
     assert len(table) == 36 and all(r["status"] == "ok" for r in table)
     assert float(table[-1]["tube_a.length"]) == 5.0
+
+
+def test_series_record_and_interval_and_a_system_per_case(tmp_path):
+    study = tmp_path / "systems.toml"
+    study.write_text(f"""system = "{ssp_path('rig')}"
+stop_time = 0.2
+[[grid]]
+variable = "system"
+values = ["{ssp_path('rig')}", "{ssp_path('rig-long')}"]
+[series]
+record = ["cylinder.x", "controller.*"]
+interval = 1e-3
+[[metric]]
+name = "x_final"
+kind = "final"
+signal = "cylinder.x"
+""")
+    master("study", study, "--out", tmp_path / "out", "--series")
+    table = rows(tmp_path / "out" / "results.csv")
+    assert [r["system"] for r in table] == [str(ssp_path("rig")), str(ssp_path("rig-long"))]
+    for r, system in zip(table, ["rig", "rig-long"]):
+        series = read_csv(tmp_path / "out" / "cases" / f"{r['case']}.csv")
+        assert list(series)[0] == "time" and {"controller.x_ref", "cylinder.x"} <= set(series) and "cylinder.p_a" not in series
+        assert len(series["time"]) == 201 and abs(series["time"][1] - 1e-3) < 1e-15, "a row every millisecond"
+        out = tmp_path / f"{system}.csv"
+        master("run", ssp_path(system), "--stop-time", 0.2, "--output", out, "--record", "cylinder.x")
+        assert float(r["x_final"]) == read_csv(out)["cylinder.x"][-1], "each case ran its own system"
+    assert table[0]["x_final"] != table[1]["x_final"]

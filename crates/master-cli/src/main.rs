@@ -177,20 +177,8 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
     let run = Run::new(&system, &settings)?;
     let outputs: Vec<Column> = system.outputs().into_iter().map(|(name, unit)| Column { name, unit }).collect();
     master::results::select(&outputs, &cli.record).map_err(|e| Failure::Usage(e.to_string()))?;
-    let every = match cli.output_interval {
-        None => 1,
-        Some(dt) => {
-            let k = (dt / run.step).round();
-            if !(k >= 1.0 && (k * run.step - dt).abs() <= 1e-9 * dt.abs()) {
-                return Err(Failure::Usage(format!(
-                    "--output-interval {dt} is not a whole multiple of the step {}; try {}",
-                    run.step,
-                    k.max(1.0) * run.step
-                )));
-            }
-            k as u64
-        }
-    };
+    let every =
+        master::results::every(cli.output_interval, run.step).map_err(|e| Failure::Usage(format!("--output-interval: {e}")))?;
     let output = match &cli.output {
         Some(path) => path.clone(),
         None => {

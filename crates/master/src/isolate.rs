@@ -16,7 +16,7 @@ use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
-use std::path::Path;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -506,23 +506,26 @@ fn read_outcome(from: &mut std::fs::File) -> Option<Result<Vec<f64>, String>> {
 pub fn run_cases(
     todo: std::ops::Range<usize>,
     jobs: usize,
-    system: (&Path, Option<&str>),
+    system_of: impl Fn(usize) -> (PathBuf, Option<String>),
     run: impl Fn(&System, usize) -> Result<Vec<f64>, String>,
     step_timeout: Option<Duration>,
     mut done: impl FnMut(usize, &Result<Vec<f64>, String>) -> Result<(), Error>,
 ) -> Result<(), Error> {
     single_threaded("an isolated study")?;
-    // The instance names, to say which one crashed.
-    let names: Vec<String> = System::load_variant(system.0, system.1, false, crate::instance::Echo::stderr(3))
-        .map(|s| s.components.iter().map(|c| c.name.clone()).collect())
-        .unwrap_or_default();
+    // The instance names of case k's system, to say which one crashed.
+    let names = |k: usize| -> Vec<String> {
+        let (path, variant) = system_of(k);
+        System::load_variant(&path, variant.as_deref(), false, crate::instance::Echo::stderr(3))
+            .map(|s| s.components.iter().map(|c| c.name.clone()).collect())
+            .unwrap_or_default()
+    };
     let spawn = |workers: &[Worker]| -> Result<Worker, Error> {
         let clock = Arc::new(CallClock::new(WORKER_CLOCK_SLOTS)?);
         let (case_in, case_out) = pipe()?;
         let (outcome_in, outcome_out) = pipe()?;
         let others: Vec<i32> = workers.iter().flat_map(|w| [w.to.as_raw_fd(), w.from.as_raw_fd()]).collect();
         let (parent_to, parent_from) = (case_out.as_raw_fd(), outcome_in.as_raw_fd());
-        let (run, watch) = (&run, clock.clone());
+        let (run, system_of, watch) = (&run, &system_of, clock.clone());
         // The child's ends move into the closure: the parent's copies close when fork returns.
         let pid = fork(move || {
             for fd in others.iter().copied().chain([parent_to, parent_from]) {
@@ -531,16 +534,19 @@ pub fn run_cases(
             }
             let mut cases = std::fs::File::from(case_in);
             let mut outcomes = std::fs::File::from(outcome_out);
-            let mut loaded: Option<System> = None;
+            let mut loaded: Option<((PathBuf, Option<String>), System)> = None;
             let mut k = [0u8; 8];
             while cases.read_exact(&mut k).is_ok() {
                 let k = u64::from_le_bytes(k) as usize;
+                let which = system_of(k);
                 let system = match loaded.take() {
-                    Some(s) if s.reset().is_ok() => Ok(s),
-                    _ => System::load_variant(system.0, system.1, false, crate::instance::Echo::stderr(3)).map(|mut s| {
-                        s.watch_on(watch.clone());
-                        s
-                    }),
+                    Some((w, s)) if w == which && s.reset().is_ok() => Ok(s),
+                    _ => System::load_variant(&which.0, which.1.as_deref(), false, crate::instance::Echo::stderr(3)).map(
+                        |mut s| {
+                            s.watch_on(watch.clone());
+                            s
+                        },
+                    ),
                 };
                 let outcome = match system {
                     Err(e) => Err(e.0),
@@ -548,7 +554,7 @@ pub fn run_cases(
                         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&s, k)))
                             .unwrap_or_else(|_| Err("the case panicked in the master (a bug)".to_string()));
                         if outcome.is_ok() {
-                            loaded = Some(s);
+                            loaded = Some((which, s));
                         }
                         outcome
                     }
@@ -620,7 +626,7 @@ pub fn run_cases(
                         // The worker died: its case failed with the reason, and it is replaced when needed.
                         kill(w.pid);
                         let exit = wait(w.pid, true).unwrap_or(Exit::Signal(libc::SIGKILL));
-                        let (_, why) = cause(&names, &w.clock.running(), &exit, w.hung);
+                        let (_, why) = cause(&names(k), &w.clock.running(), &exit, w.hung);
                         finished.insert(k, Err(why));
                         workers.swap_remove(i);
                     }

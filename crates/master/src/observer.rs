@@ -89,6 +89,10 @@ pub trait Metric {
     fn observe(&mut self, t: f64, values: &[f64]) -> Flow;
     /// Its results, named.
     fn results(&self) -> Vec<(String, f64)>;
+    /// Why it has no results after the run (the case then fails).
+    fn failure(&self) -> Option<String> {
+        None
+    }
 }
 
 /// Metrics evaluated at every communication point; the run ends as soon as

@@ -370,6 +370,20 @@ pub fn select(columns: &[Column], patterns: &[String]) -> Result<Vec<usize>, Err
     Ok((0..columns.len()).filter(|&k| globs.iter().any(|g| g.matches(&columns[k].name))).collect())
 }
 
+/// Every how many steps a row is written for an output interval; the
+/// interval must be a whole multiple of the step.
+pub fn every(interval: Option<f64>, step: f64) -> Result<u64, Error> {
+    let Some(dt) = interval else { return Ok(1) };
+    let k = (dt / step).round();
+    if !(k >= 1.0 && (k * step - dt).abs() <= 1e-9 * dt.abs()) {
+        return Err(Error::new(format!(
+            "the output interval {dt} is not a whole multiple of the step {step}; try {}",
+            k.max(1.0) * step
+        )));
+    }
+    Ok(k as u64)
+}
+
 /// An observer that passes on only some columns to another.
 pub struct Recorded<O> {
     pub inner: O,

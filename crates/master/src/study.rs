@@ -14,7 +14,7 @@ use rand_distr::Distribution;
 use serde::Deserialize;
 
 use crate::observer::{find, Column, Ended, Flow, Metric, Metrics, Observer};
-use crate::results::CsvWriter;
+use crate::results::{CsvWriter, Recorded};
 use crate::run::{Run, Settings};
 use crate::system::System;
 use crate::Error;
@@ -38,6 +38,18 @@ struct StudyFile {
     set: toml::Table,
     #[serde(default)]
     metric: Vec<MetricSpec>,
+    series: Option<SeriesSpec>,
+}
+
+/// What `--series` writes of each case.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeriesSpec {
+    /// Globs on component.variable, as `master run --record`; default: every output.
+    #[serde(default)]
+    pub record: Vec<String>,
+    /// Time between rows [s], a whole multiple of the step; default: every step.
+    pub interval: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -73,19 +85,43 @@ struct RandomVariable {
     normal: Option<[f64; 2]>,
 }
 
-/// One metric of a study: a statistic of `signal` (less `minus`) from `after` on.
+/// One metric of a study: a statistic of `signal` (less `minus`) from
+/// `after` on, or a metric of a kind a client adds ([`MetricKinds`]),
+/// which reads its own keys from `options`.
 #[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct MetricSpec {
     pub name: String,
-    pub kind: MetricKind,
-    pub signal: String,
+    pub kind: String,
+    pub signal: Option<String>,
     pub minus: Option<String>,
     pub after: Option<f64>,
+    #[serde(flatten)]
+    pub options: toml::Table,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(rename_all = "lowercase")]
+/// Metric kinds a client adds to the engine's (the rig adds DESIGN §6's
+/// measures). A metric of several values gives a column `name.part` each.
+pub trait MetricKinds: Send + Sync {
+    /// The kinds it offers.
+    fn kinds(&self) -> Vec<&'static str>;
+    /// The parts of a metric of one of its kinds (empty: one value, the
+    /// metric's name), or why the metric is wrong.
+    fn parts(&self, spec: &MetricSpec) -> Result<Vec<String>, Error>;
+    /// A metric for a case that sets `parameters`.
+    fn metric(&self, spec: &MetricSpec, parameters: &[(String, String)]) -> Result<Box<dyn Metric>, Error>;
+}
+
+/// A study's client kinds, shared by the threads that run its cases.
+#[derive(Clone)]
+pub struct Kinds(pub std::sync::Arc<dyn MetricKinds>);
+
+impl std::fmt::Debug for Kinds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Kinds({:?})", self.0.kinds())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MetricKind {
     /// Root mean square over the communication points.
     Rms,
@@ -97,6 +133,48 @@ pub enum MetricKind {
     Final,
     /// Trapezoidal integral over time.
     Integral,
+}
+
+impl MetricKind {
+    const ALL: [(&'static str, MetricKind); 5] = [
+        ("rms", MetricKind::Rms),
+        ("maxabs", MetricKind::Maxabs),
+        ("mean", MetricKind::Mean),
+        ("final", MetricKind::Final),
+        ("integral", MetricKind::Integral),
+    ];
+
+    fn named(name: &str) -> Option<MetricKind> {
+        MetricKind::ALL.iter().find(|(n, _)| *n == name).map(|(_, k)| *k)
+    }
+}
+
+/// A statistic's spec, checked.
+#[derive(Debug, Clone)]
+pub struct StatisticSpec {
+    pub name: String,
+    pub kind: MetricKind,
+    pub signal: String,
+    pub minus: Option<String>,
+    pub after: Option<f64>,
+}
+
+/// A metric of a study, resolved: the engine's statistic, or a client's
+/// kind with its columns.
+#[derive(Debug, Clone)]
+pub enum StudyMetric {
+    Statistic(StatisticSpec),
+    Client { spec: MetricSpec, columns: Vec<String> },
+}
+
+impl StudyMetric {
+    /// Its columns in the results table.
+    pub fn columns(&self) -> Vec<String> {
+        match self {
+            StudyMetric::Statistic(s) => vec![s.name.clone()],
+            StudyMetric::Client { columns, .. } => columns.clone(),
+        }
+    }
 }
 
 /// A study ready to run: the system, the cases and what to measure.
@@ -115,8 +193,17 @@ pub struct Study {
     pub ties: Vec<(String, String)>,
     /// Set in every case.
     pub set: Vec<(String, String)>,
-    pub metrics: Vec<MetricSpec>,
+    pub metrics: Vec<StudyMetric>,
+    /// What `--series` writes.
+    pub series: SeriesSpec,
+    /// The folder the case variable `system` is relative to.
+    pub base: PathBuf,
+    /// A client's metric kinds, if any.
+    pub kinds: Option<Kinds>,
 }
+
+/// The case variable that picks a case's system file instead of setting a parameter.
+pub const SYSTEM_VARIABLE: &str = "system";
 
 fn text_of(value: &toml::Value, what: &str) -> Result<String, Error> {
     match value {
@@ -131,21 +218,28 @@ fn text_of(value: &toml::Value, what: &str) -> Result<String, Error> {
 impl Study {
     /// Reads a study file; its `system` is relative to the file.
     pub fn from_file(path: &Path) -> Result<Study, Error> {
+        Study::from_file_with(path, None)
+    }
+
+    /// [`Study::from_file`] with a client's metric kinds besides the engine's.
+    pub fn from_file_with(path: &Path, kinds: Option<Kinds>) -> Result<Study, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::new(format!("cannot read {}: {e}", path.display())))?;
-        Study::parse_in(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")))
+        Study::parse_with(&text, &path.display().to_string(), path.parent().unwrap_or(Path::new(".")), kinds)
     }
 
     /// Reads a study from TOML text whose `system` is relative to `base`.
     pub fn parse_in(text: &str, what: &str, base: &Path) -> Result<Study, Error> {
-        let mut study = Study::parse(text, what)?;
-        if study.system.is_relative() {
-            study.system = base.join(&study.system);
-        }
-        Ok(study)
+        Study::parse_with(text, what, base, None)
     }
 
     /// Reads a study from TOML text; `what` names it in errors.
     pub fn parse(text: &str, what: &str) -> Result<Study, Error> {
+        Study::parse_with(text, what, Path::new(""), None)
+    }
+
+    /// Reads a study from TOML text whose paths are relative to `base`,
+    /// with a client's metric kinds besides the engine's.
+    pub fn parse_with(text: &str, what: &str, base: &Path, kinds: Option<Kinds>) -> Result<Study, Error> {
         let file: StudyFile = toml::from_str(text).map_err(|e| Error::new(format!("{what}: {e}")))?;
         let sources = [!file.grid.is_empty(), !file.case.is_empty(), file.random.is_some()];
         if sources.iter().filter(|s| **s).count() != 1 {
@@ -179,22 +273,31 @@ impl Study {
             .iter()
             .map(|(k, v)| Ok((k.clone(), text_of(v, &format!("{what}: set.\"{k}\""))?)))
             .collect::<Result<Vec<_>, Error>>()?;
+        let metrics = file.metric.iter().map(|m| resolve_metric(m, kinds.as_ref(), what)).collect::<Result<Vec<_>, _>>()?;
         let mut names = std::collections::HashSet::new();
-        for m in &file.metric {
-            if !names.insert(m.name.as_str())
-                || variables.contains(&m.name)
-                || ["case", "status", "error"].contains(&m.name.as_str())
+        for column in metrics.iter().flat_map(StudyMetric::columns) {
+            if !names.insert(column.clone())
+                || variables.contains(&column)
+                || ["case", "status", "error"].contains(&column.as_str())
             {
-                return Err(Error::new(format!("{what}: the metric name \"{}\" is taken", m.name)));
+                return Err(Error::new(format!("{what}: the metric column \"{column}\" is taken")));
             }
+        }
+        let series = file.series.unwrap_or_default();
+        if series.interval.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+            return Err(Error::new(format!("{what}: series.interval must be a finite positive number")));
         }
         for (label, value) in [("stop_time", file.stop_time), ("step", file.step)] {
             if value.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
                 return Err(Error::new(format!("{what}: {label} must be a finite positive number")));
             }
         }
+        if ties.iter().any(|(_, source)| source == SYSTEM_VARIABLE) {
+            return Err(Error::new(format!("{what}: the case variable \"{SYSTEM_VARIABLE}\" picks a system; it cannot be tied")));
+        }
+        let system = if file.system.is_relative() { base.join(&file.system) } else { file.system };
         Ok(Study {
-            system: file.system,
+            system,
             variant: file.variant,
             stop_time: file.stop_time,
             step: file.step,
@@ -202,15 +305,29 @@ impl Study {
             cases,
             ties,
             set,
-            metrics: file.metric,
+            metrics,
+            series,
+            base: base.to_path_buf(),
+            kinds,
         })
+    }
+
+    /// The system file of case `k` (the case variable `system`, relative to
+    /// the study file, else the study's) and its variant.
+    pub fn system_of(&self, k: usize) -> (std::borrow::Cow<'_, Path>, Option<&str>) {
+        let variant = self.variant.as_deref();
+        match self.variables.iter().position(|v| v == SYSTEM_VARIABLE) {
+            Some(at) => (std::borrow::Cow::Owned(self.base.join(&self.cases[k][at])), variant),
+            None => (std::borrow::Cow::Borrowed(self.system.as_path()), variant),
+        }
     }
 
     /// The parameters of case `k`: the fixed ones, the case's, then the tied ones.
     pub fn parameters(&self, k: usize) -> Vec<(String, String)> {
         let case = &self.cases[k];
         let mut parameters = self.set.clone();
-        parameters.extend(self.variables.iter().cloned().zip(case.iter().cloned()));
+        parameters
+            .extend(self.variables.iter().cloned().zip(case.iter().cloned()).filter(|(variable, _)| variable != SYSTEM_VARIABLE));
         for (target, source) in &self.ties {
             let at = self.variables.iter().position(|v| v == source).expect("checked at parse");
             parameters.push((target.clone(), case[at].clone()));
@@ -228,7 +345,7 @@ impl Study {
                 row.extend(["ok".to_string(), String::new()]);
             }
             Err(e) => {
-                row.extend(self.metrics.iter().map(|_| String::new()));
+                row.extend(self.metrics.iter().flat_map(StudyMetric::columns).map(|_| String::new()));
                 row.extend(["failed".to_string(), e.clone()]);
             }
         }
@@ -239,9 +356,40 @@ impl Study {
     pub fn header(&self) -> Vec<String> {
         let mut header = vec!["case".to_string()];
         header.extend(self.variables.iter().cloned());
-        header.extend(self.metrics.iter().map(|m| m.name.clone()));
+        header.extend(self.metrics.iter().flat_map(StudyMetric::columns));
         header.extend(["status".to_string(), "error".to_string()]);
         header
+    }
+}
+
+/// A metric as the file gives it, checked: an engine statistic, or a kind of `kinds`.
+fn resolve_metric(m: &MetricSpec, kinds: Option<&Kinds>, what: &str) -> Result<StudyMetric, Error> {
+    let at = format!("{what}: metric \"{}\"", m.name);
+    if let Some(kind) = MetricKind::named(&m.kind) {
+        if let Some(key) = m.options.keys().next() {
+            return Err(Error::new(format!("{at}: unknown key \"{key}\" for a {} metric", m.kind)));
+        }
+        let signal = m.signal.clone().ok_or_else(|| Error::new(format!("{at}: a {} metric needs a signal", m.kind)))?;
+        return Ok(StudyMetric::Statistic(StatisticSpec {
+            name: m.name.clone(),
+            kind,
+            signal,
+            minus: m.minus.clone(),
+            after: m.after,
+        }));
+    }
+    match kinds.filter(|k| k.0.kinds().contains(&m.kind.as_str())) {
+        Some(kinds) => {
+            let parts = kinds.0.parts(m).map_err(|e| Error::new(format!("{at}: {e}")))?;
+            let columns =
+                if parts.is_empty() { vec![m.name.clone()] } else { parts.iter().map(|p| format!("{}.{p}", m.name)).collect() };
+            Ok(StudyMetric::Client { spec: m.clone(), columns })
+        }
+        None => {
+            let mut offered: Vec<&str> = MetricKind::ALL.iter().map(|(n, _)| *n).collect();
+            offered.extend(kinds.map(|k| k.0.kinds()).unwrap_or_default());
+            Err(Error::new(format!("{at}: unknown kind \"{}\"; the kinds are {}", m.kind, offered.join(", "))))
+        }
     }
 }
 
@@ -341,7 +489,7 @@ fn random_cases(random: &RandomCases, what: &str) -> Result<(Vec<String>, Vec<Ve
 
 /// One metric of [`MetricKind`] as the engine's [`Metric`].
 pub struct Statistic {
-    spec: MetricSpec,
+    spec: StatisticSpec,
     columns: (usize, Option<usize>),
     count: u64,
     sum: f64,
@@ -352,7 +500,7 @@ pub struct Statistic {
 }
 
 impl Statistic {
-    pub fn new(spec: MetricSpec) -> Statistic {
+    pub fn new(spec: StatisticSpec) -> Statistic {
         Statistic { spec, columns: (0, None), count: 0, sum: 0.0, sum_squares: 0.0, max_abs: 0.0, last: None, integral: 0.0 }
     }
 
@@ -372,7 +520,7 @@ impl Statistic {
 impl Metric for Statistic {
     fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
         let at = |name: &str| find(columns, name).map_err(|e| Error::new(format!("metric \"{}\": {}", self.spec.name, e.0)));
-        self.columns = (at(&self.spec.signal)?, self.spec.minus.as_deref().map(at).transpose()?);
+        self.columns = (at(&self.spec.signal.clone())?, self.spec.minus.clone().as_deref().map(at).transpose()?);
         Ok(())
     }
 
@@ -403,12 +551,31 @@ pub type Outcome = Result<Vec<f64>, String>;
 /// Runs one case on a loaded system, just instantiated or reset; with
 /// `series`, also writes its time series there.
 pub fn run_case(system: &System, study: &Study, k: usize, series: Option<&Path>) -> Outcome {
+    let parameters = study.parameters(k);
     let settings =
-        Settings { stop_time: study.stop_time, step: study.step, parameters: study.parameters(k), ..Default::default() };
+        Settings { stop_time: study.stop_time, step: study.step, parameters: parameters.clone(), ..Default::default() };
     let run = Run::new(system, &settings).map_err(|e| e.0)?;
-    let mut statistics: Vec<Statistic> = study.metrics.iter().cloned().map(Statistic::new).collect();
-    let mut metrics = Metrics(statistics.iter_mut().map(|s| s as &mut dyn Metric).collect());
-    let mut writer = series.map(|p| CsvWriter::new(p, 1, false));
+    let mut statistics = Vec::new();
+    let mut clients = Vec::new();
+    for m in &study.metrics {
+        match m {
+            StudyMetric::Statistic(spec) => statistics.push(Statistic::new(spec.clone())),
+            StudyMetric::Client { spec, .. } => {
+                let kinds = study.kinds.as_ref().expect("a client metric was resolved by the study's kinds");
+                clients.push(kinds.0.metric(spec, &parameters).map_err(|e| format!("metric \"{}\": {e}", spec.name))?);
+            }
+        }
+    }
+    let mut watching: Vec<&mut dyn Metric> = Vec::new();
+    for s in statistics.iter_mut() {
+        watching.push(s);
+    }
+    for c in clients.iter_mut() {
+        watching.push(&mut **c);
+    }
+    let mut metrics = Metrics(watching);
+    let every = crate::results::every(study.series.interval, run.step).map_err(|e| format!("series.interval: {e}"))?;
+    let mut writer = series.map(|p| Recorded::new(CsvWriter::new(p, every, false), study.series.record.clone()));
     let mut observers: Vec<&mut dyn Observer> = vec![&mut metrics];
     if let Some(w) = writer.as_mut() {
         observers.push(w);
@@ -417,12 +584,29 @@ pub fn run_case(system: &System, study: &Study, k: usize, series: Option<&Path>)
     drop(observers);
     drop(metrics);
     match report.ended {
-        Ended::Completed | Ended::Stopped { .. } | Ended::TerminatedBy { .. } => {
-            Ok(statistics.iter().map(|s| s.value()).collect())
-        }
-        Ended::Failed { time, error } => Err(format!("at t = {time}: {error}")),
-        Ended::Crashed { time, cause } => Err(format!("at t = {time}: {cause}")),
+        Ended::Completed | Ended::Stopped { .. } | Ended::TerminatedBy { .. } => {}
+        Ended::Failed { time, error } => return Err(format!("at t = {time}: {error}")),
+        Ended::Crashed { time, cause } => return Err(format!("at t = {time}: {cause}")),
     }
+    if let Some(why) = clients.iter().find_map(|c| c.failure()) {
+        return Err(why);
+    }
+    let (mut statistics, mut clients) = (statistics.iter(), clients.iter());
+    let mut values = Vec::new();
+    for m in &study.metrics {
+        match m {
+            StudyMetric::Statistic(_) => values.push(statistics.next().expect("one per statistic").value()),
+            StudyMetric::Client { spec, columns } => {
+                let results = clients.next().expect("one per client metric").results();
+                for column in columns {
+                    let part = column.strip_prefix(&format!("{}.", spec.name)).unwrap_or(column);
+                    let single = columns.len() == 1 && column == &spec.name;
+                    values.push(results.iter().find(|(name, _)| single || name == part).map_or(f64::NAN, |(_, v)| *v));
+                }
+            }
+        }
+    }
+    Ok(values)
 }
 
 /// How a study's cases run in worker processes (see [`crate::isolate::run_cases`]).
@@ -443,11 +627,15 @@ pub fn run_study(
     isolation: Option<Isolation>,
     done: impl FnMut(usize, &Outcome) -> Result<(), Error> + Send,
 ) -> Result<(), Error> {
+    let system_of = |k: usize| {
+        let (path, variant) = study.system_of(k);
+        (path.into_owned(), variant.map(str::to_string))
+    };
     if let Some(isolation) = isolation {
         return crate::isolate::run_cases(
             todo,
             jobs,
-            (study.system.as_path(), study.variant.as_deref()),
+            system_of,
             |system, k| {
                 let path = series.map(|dir| dir.join(format!("{k}.csv")));
                 run_case(system, study, k, path.as_deref())
@@ -459,7 +647,7 @@ pub fn run_study(
     run_cases(
         todo,
         jobs,
-        |_| (study.system.as_path(), study.variant.as_deref()),
+        system_of,
         |system, k| {
             let path = series.map(|dir| dir.join(format!("{k}.csv")));
             run_case(system, study, k, path.as_deref())
@@ -474,10 +662,10 @@ pub fn run_study(
 /// it anew. `done` gets every outcome in case order, as soon as it and
 /// every case before it have run; a failed case does not stop the others,
 /// an error of `done` does.
-pub fn run_cases<'a, T: Send>(
+pub fn run_cases<T: Send>(
     todo: std::ops::Range<usize>,
     jobs: usize,
-    system_of: impl Fn(usize) -> (&'a Path, Option<&'a str>) + Sync,
+    system_of: impl Fn(usize) -> (PathBuf, Option<String>) + Sync,
     run: impl Fn(&System, usize) -> Result<T, String> + Sync,
     mut done: impl FnMut(usize, &Result<T, String>) -> Result<(), Error> + Send,
 ) -> Result<(), Error> {
@@ -489,7 +677,7 @@ pub fn run_cases<'a, T: Send>(
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
-                let mut loaded: Vec<((&Path, Option<&str>), System)> = Vec::new();
+                let mut loaded: Vec<((PathBuf, Option<String>), System)> = Vec::new();
                 loop {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     if k >= todo.end {
@@ -498,7 +686,7 @@ pub fn run_cases<'a, T: Send>(
                     let which = system_of(k);
                     let system = match loaded.iter().position(|(w, _)| *w == which).map(|i| loaded.swap_remove(i).1) {
                         Some(system) if system.reset().is_ok() => Ok(system),
-                        _ => System::load_variant(which.0, which.1, false, crate::instance::Echo::stderr(3)),
+                        _ => System::load_variant(&which.0, which.1.as_deref(), false, crate::instance::Echo::stderr(3)),
                     };
                     let outcome = match system {
                         Err(e) => Err(e.0),
@@ -596,7 +784,17 @@ mod tests {
             ("system = \"s\"\n[[case]]\na = 1\n[[case]]\nb = 2\n", "other variables"),
             ("system = \"s\"\nstop = 1\n[[case]]\na = 1\n", "unknown field"),
             ("system = \"s\"\n[[case]]\na = 1\n[[metric]]\nname = \"a\"\nkind = \"rms\"\nsignal = \"x\"\n", "is taken"),
-            ("system = \"s\"\n[[case]]\na = 1\n[[metric]]\nname = \"m\"\nkind = \"median\"\nsignal = \"x\"\n", "unknown variant"),
+            (
+                "system = \"s\"\n[[case]]\na = 1\n[[metric]]\nname = \"m\"\nkind = \"median\"\nsignal = \"x\"\n",
+                "unknown kind \"median\"; the kinds are rms, maxabs",
+            ),
+            (
+                "system = \"s\"\n[[case]]\na = 1\n[[metric]]\nname = \"m\"\nkind = \"rms\"\nsignal = \"x\"\nwindow = 2\n",
+                "unknown key \"window\"",
+            ),
+            ("system = \"s\"\n[[case]]\na = 1\n[[metric]]\nname = \"m\"\nkind = \"rms\"\n", "needs a signal"),
+            ("system = \"s\"\n[[case]]\nsystem = \"t\"\n[ties]\n\"b\" = \"system\"\n", "cannot be tied"),
+            ("system = \"s\"\n[[case]]\na = 1\n[series]\ninterval = -1\n", "series.interval"),
             ("system = \"s\"\nstep = -1\n[[case]]\na = 1\n", "finite positive"),
         ] {
             let e = Study::parse(text, "s").unwrap_err();
@@ -604,9 +802,62 @@ mod tests {
         }
     }
 
+    /// A client kind of two parts that counts the points it sees and reads a case parameter.
+    struct Counting;
+
+    impl MetricKinds for Counting {
+        fn kinds(&self) -> Vec<&'static str> {
+            vec!["count"]
+        }
+        fn parts(&self, spec: &MetricSpec) -> Result<Vec<String>, Error> {
+            match spec.options.get("scale") {
+                Some(toml::Value::Float(_)) => Ok(vec!["points".into(), "scaled".into()]),
+                _ => Err(Error::new("needs a scale")),
+            }
+        }
+        fn metric(&self, spec: &MetricSpec, parameters: &[(String, String)]) -> Result<Box<dyn Metric>, Error> {
+            struct Points(f64, f64);
+            impl Metric for Points {
+                fn start(&mut self, _: &[Column]) -> Result<(), Error> {
+                    Ok(())
+                }
+                fn observe(&mut self, _: f64, _: &[f64]) -> Flow {
+                    self.0 += 1.0;
+                    Flow::Continue
+                }
+                fn results(&self) -> Vec<(String, f64)> {
+                    vec![("scaled".into(), self.0 * self.1), ("points".into(), self.0)]
+                }
+            }
+            let scale = spec.options["scale"].as_float().expect("checked by parts");
+            let gain: f64 = parameters.iter().find(|(n, _)| n == "a.k").map_or(1.0, |(_, v)| v.parse().unwrap());
+            Ok(Box::new(Points(0.0, scale * gain)))
+        }
+    }
+
+    #[test]
+    fn a_client_kind_gives_named_columns_and_a_system_variable_picks_files() {
+        let text = "system = \"s.ssp\"\n[[grid]]\nvariable = \"system\"\nvalues = [\"x.ssp\", \"y/z.ssp\"]\n\
+                    [[grid]]\nvariable = \"a.k\"\nvalues = [2.0]\n[[metric]]\nname = \"n\"\nkind = \"count\"\nscale = 0.5\n";
+        let kinds = Some(Kinds(std::sync::Arc::new(Counting)));
+        let study = Study::parse_with(text, "s", Path::new("/base"), kinds.clone()).unwrap();
+        assert_eq!(study.header(), ["case", "system", "a.k", "n.points", "n.scaled", "status", "error"]);
+        assert_eq!(study.system_of(1).0, Path::new("/base/y/z.ssp"));
+        assert_eq!(study.parameters(1), [("a.k".to_string(), "2".to_string())], "system sets no parameter");
+        let refused = Study::parse(text, "s").unwrap_err();
+        assert!(refused.0.contains("unknown kind \"count\""), "{refused}");
+        let bad = Study::parse_with(&text.replace("scale = 0.5", ""), "s", Path::new("/"), kinds).unwrap_err();
+        assert!(bad.0.contains("metric \"n\": needs a scale"), "{bad}");
+        let Kinds(counting) = study.kinds.clone().unwrap();
+        let StudyMetric::Client { spec, .. } = &study.metrics[0] else { panic!("a client metric") };
+        let mut metric = counting.metric(spec, &study.parameters(0)).unwrap();
+        metric.observe(0.0, &[]);
+        assert_eq!(metric.results()[0], ("scaled".to_string(), 1.0));
+    }
+
     #[test]
     fn statistics_match_their_definitions() {
-        let spec = |kind| MetricSpec { name: "m".into(), kind, signal: "a".into(), minus: Some("b".into()), after: Some(1.0) };
+        let spec = |kind| StatisticSpec { name: "m".into(), kind, signal: "a".into(), minus: Some("b".into()), after: Some(1.0) };
         let columns = [Column { name: "a".into(), unit: None }, Column { name: "b".into(), unit: None }];
         let results = |kind| {
             let mut s = Statistic::new(spec(kind));

@@ -3,12 +3,13 @@
 //! the operating point ([`tune`], [`tuned`]), the monolithic
 //! reference ([`reference`]), and the thesis study with its plots
 //! ([`study`], [`plots`], [`thesis`]) and the tube-length study
-//! ([`tubes`]), run on the general engine (the `master` crate),
-//! which knows nothing of the rig.
+//! ([`tubes`]), written as study files ([`studies`]) and run on the general
+//! engine's study runner (the `master` crate), which knows nothing of the rig.
 
 pub mod plant;
 pub mod plots;
 pub mod reference;
+pub mod studies;
 pub mod study;
 pub mod thesis;
 pub mod tubes;

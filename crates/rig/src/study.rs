@@ -6,7 +6,7 @@
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use air::{P_ATM, P_SUPPLY, R, T_DEFAULT as T};
 use master::observer::{find, Column, Ended, Flow, Metric, Metrics};
@@ -97,7 +97,7 @@ const COLUMNS: [&str; 12] = [
 
 /// DESIGN §6's measures as a metric: it settles, measures three periods,
 /// then ends the run.
-struct ThesisMetric {
+pub(crate) struct ThesisMetric {
     period: f64,
     columns: [usize; 12],
     m: Measures,
@@ -117,10 +117,12 @@ struct ThesisMetric {
     content_end: f64,
     chamber_inflow: f64,
     calls: usize,
+    /// The measured periods are complete.
+    done: bool,
 }
 
 impl ThesisMetric {
-    fn new(variant: Variant, length: f64, controller: &'static str, frequency: f64, kp: f64) -> Self {
+    pub(crate) fn new(variant: Variant, length: f64, controller: &'static str, frequency: f64, kp: f64) -> Self {
         ThesisMetric {
             period: 1.0 / frequency,
             columns: [0; 12],
@@ -161,6 +163,7 @@ impl ThesisMetric {
             content_end: 0.0,
             chamber_inflow: 0.0,
             calls: 0,
+            done: false,
         }
     }
 
@@ -241,6 +244,7 @@ impl Metric for ThesisMetric {
                     self.measure(t, row);
                 }
                 if t >= end - 1e-9 {
+                    self.done = true;
                     Flow::Stop
                 } else {
                     Flow::Continue
@@ -250,8 +254,100 @@ impl Metric for ThesisMetric {
     }
 
     fn results(&self) -> Vec<(String, f64)> {
-        let m = self.measures();
-        vec![("e_rms".into(), m.e_rms), ("e_max".into(), m.e_max), ("eta_cylinder".into(), m.eta_cylinder)]
+        PARTS.iter().map(|p| p.to_string()).zip(self.measures().parts()).collect()
+    }
+
+    fn failure(&self) -> Option<String> {
+        (!self.done).then(|| "the run ended before the measured periods did".to_string())
+    }
+}
+
+/// The values of the `thesis` metric kind in study files, in column order.
+pub const PARTS: [&str; 20] = [
+    "settled_at",
+    "unsettled",
+    "e_rms",
+    "e_max",
+    "phase_lag",
+    "high_frequency_rms",
+    "air_kg",
+    "air_nl",
+    "exergy",
+    "work",
+    "harmonic_work",
+    "fluid_in",
+    "eta_cylinder",
+    "eta_system",
+    "eta_cylinder_harmonic",
+    "eta_system_harmonic",
+    "chamber_residual",
+    "x_mean",
+    "p_a_mean",
+    "p_b_mean",
+];
+
+impl Measures {
+    /// The values of [`PARTS`].
+    pub fn parts(&self) -> [f64; 20] {
+        [
+            self.settled_at,
+            self.unsettled as u8 as f64,
+            self.e_rms,
+            self.e_max,
+            self.phase_lag,
+            self.high_frequency_rms,
+            self.air_kg,
+            self.air_nl,
+            self.exergy,
+            self.work,
+            self.harmonic_work,
+            self.fluid_in,
+            self.eta_cylinder,
+            self.eta_system,
+            self.eta_cylinder_harmonic,
+            self.eta_system_harmonic,
+            self.chamber_residual,
+            self.operating.x,
+            self.operating.p_a,
+            self.operating.p_b,
+        ]
+    }
+
+    /// Measures of a case from the values of [`PARTS`] and its labels; no trace.
+    pub fn from_parts(
+        v: &[f64; 20],
+        variant: Variant,
+        length: f64,
+        controller: &'static str,
+        frequency: f64,
+        kp: f64,
+    ) -> Measures {
+        Measures {
+            variant,
+            length,
+            controller,
+            frequency,
+            kp,
+            settled_at: v[0],
+            unsettled: v[1] != 0.0,
+            e_rms: v[2],
+            e_max: v[3],
+            phase_lag: v[4],
+            high_frequency_rms: v[5],
+            air_kg: v[6],
+            air_nl: v[7],
+            exergy: v[8],
+            work: v[9],
+            harmonic_work: v[10],
+            fluid_in: v[11],
+            eta_cylinder: v[12],
+            eta_system: v[13],
+            eta_cylinder_harmonic: v[14],
+            eta_system_harmonic: v[15],
+            chamber_residual: v[16],
+            operating: OperatingPoint { x: v[17], p_a: v[18], p_b: v[19] },
+            trace: Vec::new(),
+        }
     }
 }
 
@@ -368,27 +464,6 @@ impl Case {
     }
 }
 
-/// Runs every case, `jobs` at a time, on the engine's case runner (each
-/// thread loads a rig once and resets it between cases), and gives the
-/// measures in the cases' order: the same for any `jobs`.
-pub fn run_cases(systems: &Path, cases: &[Case], jobs: usize, bar: &indicatif::ProgressBar) -> Result<Vec<Measures>, Error> {
-    let paths: Vec<PathBuf> = cases.iter().map(|c| systems.join(format!("{}.ssp", c.variant.name()))).collect();
-    let mut measured = Vec::with_capacity(cases.len());
-    master::study::run_cases(
-        0..cases.len(),
-        jobs,
-        |k| (paths[k].as_path(), None),
-        |system, k| run_case(system, &cases[k]).map_err(|e| e.0),
-        |_, outcome| {
-            bar.inc(1);
-            // The first failure is the answer.
-            measured.push(outcome.clone().map_err(Error::new)?);
-            Ok(())
-        },
-    )?;
-    Ok(measured)
-}
-
 pub fn write_csv(path: &PathBuf, results: &[Measures]) -> Result<(), Error> {
     let mut w = csv::Writer::from_path(path).map_err(|e| Error::new(format!("cannot write {}: {e}", path.display())))?;
     let header = [
@@ -471,28 +546,35 @@ pub fn limit_cycle(m: &Measures) -> bool {
     m.high_frequency_rms > LIMIT_CYCLE_RMS
 }
 
-/// Gains scanned for each controller's own best stable gain.
-pub const GAINS: [f64; 10] = [4.0, 5.0, 6.0, 7.0, 7.5, 10.0, 12.5, 15.0, 20.0, 25.0];
-
 /// For each tube and controller at 1 Hz: the gain with the lowest RMS error
-/// among the runs that do not limit-cycle, from the scan's cases and measures.
-pub fn best_gains(cases: &[Case], scan: Vec<Measures>) -> Vec<(Variant, &'static str, f64, Measures)> {
+/// among the scan's runs that do not limit-cycle.
+pub fn best_gains(scan: &[Measures]) -> Vec<(Variant, &'static str, f64, Measures)> {
     let mut best: Vec<(Variant, &'static str, f64, Measures)> = Vec::new();
-    for (case, m) in cases.iter().zip(scan) {
-        if limit_cycle(&m) || m.unsettled {
+    for m in scan {
+        if limit_cycle(m) || m.unsettled {
             continue;
         }
-        let (variant, controller, kp) = (case.variant, case.controller, case.kp);
-        match best.iter_mut().find(|b| b.0 == variant && b.1 == controller.0) {
-            Some(b) if m.e_rms < b.3.e_rms => *b = (variant, controller.0, kp, m),
+        match best.iter_mut().find(|b| b.0 == m.variant && b.1 == m.controller) {
+            Some(b) if m.e_rms < b.3.e_rms => *b = (m.variant, m.controller, m.kp, m.clone()),
             Some(_) => {}
-            None => best.push((variant, controller.0, kp, m)),
+            None => best.push((m.variant, m.controller, m.kp, m.clone())),
         }
     }
     best
 }
 
-pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(Variant, &str, f64, Measures)]) -> String {
+/// The gains of a scan, in the order they first appear.
+pub fn gains_of(scan: &[Measures]) -> Vec<f64> {
+    let mut gains: Vec<f64> = Vec::new();
+    for m in scan {
+        if !gains.contains(&m.kp) {
+            gains.push(m.kp);
+        }
+    }
+    gains
+}
+
+pub fn summary_markdown(results: &[Measures], kp: f64, gains: &[f64], best: &[(Variant, &str, f64, Measures)]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# The thesis matrix on the co-simulated rig\n");
     let _ = writeln!(
@@ -614,7 +696,7 @@ pub fn summary_markdown(results: &[Measures], kp: f64, best: &[(Variant, &str, f
         );
     }
     let _ = writeln!(s, "\n## Each controller at its own best stable gain (1.0 Hz)\n");
-    let _ = writeln!(s, "Gains scanned: {:?} A/m; best = lowest RMS error without a limit cycle.\n", GAINS);
+    let _ = writeln!(s, "Gains scanned: {gains:?} A/m; best = lowest RMS error without a limit cycle.\n");
     let _ = writeln!(s, "| tube | controller | best Kp [A/m] | e_rms [mm] | e_max [mm] | η_cyl [%] |");
     let _ = writeln!(s, "|---|---|---|---|---|---|");
     for (variant, controller, kp, m) in best {

@@ -11,9 +11,11 @@ use master::plot::register_bundled_font;
 use master::Error;
 use plotters::prelude::*;
 
-use crate::study::{limit_cycle, run_cases, Case, Measures, CONTROLLERS, GAINS};
+use crate::studies::{self, add_variable, run_measured};
+use crate::study::{gains_of, limit_cycle, Measures, CONTROLLERS};
 use crate::tune::tune_length;
 use crate::variants::Variant;
+use master::study::Study;
 
 pub const LENGTHS: [f64; 6] = [0.5, 1.0, 2.0, 3.0, 4.0, 5.0];
 
@@ -25,22 +27,27 @@ pub struct Row {
     pub best: Option<Measures>,
 }
 
-/// Runs the study, `jobs` runs at a time, and writes DIR/tubes.csv,
-/// DIR/tubes.md and DIR/tubes.png.
+/// Runs the study (studies/tubes.toml, with PZ's poles tuned at each
+/// length), `jobs` runs at a time, and writes DIR/tubes.csv, DIR/tubes.md,
+/// DIR/tubes.png and the results table DIR/tubes-results.csv.
 pub fn run(systems: &Path, out: &Path, kp: f64, jobs: usize) -> Result<Vec<Row>, Error> {
     std::fs::create_dir_all(out).map_err(|e| Error::new(format!("cannot create {}: {e}", out.display())))?;
-    let mut cases = Vec::new();
+    let mut study = studies::parse(studies::TUBES, "tubes.toml", systems)?;
+    let mut poles = Vec::new();
     for length in LENGTHS {
-        let poles = tune_length(systems, Variant::Short, length, ThermalModel::Energy, kp)?.poles;
-        for controller in CONTROLLERS {
-            for gain in GAINS {
-                cases.push(Case::on(Variant::Short, controller, 1.0, gain).with_tubes(length, poles));
-            }
-        }
+        poles.push((length.to_string(), tune_length(systems, Variant::Short, length, ThermalModel::Energy, kp)?.poles));
     }
-    let bar = indicatif::ProgressBar::new(cases.len() as u64);
-    let measured = run_cases(systems, &cases, jobs, &bar)?;
+    let at = study.variables.iter().position(|v| v == "tube_a.length").expect("tubes.toml varies tube_a.length");
+    let tuned = |study: &Study, k: usize| {
+        let length = &study.cases[k][at];
+        poles.iter().find(|(l, _)| l == length).map(|(_, p)| *p).expect("every length of tubes.toml is tuned")
+    };
+    add_variable(&mut study, "controller.omega_p", |s, k| tuned(s, k).omega.to_string());
+    add_variable(&mut study, "controller.zeta_p", |s, k| tuned(s, k).zeta.to_string());
+    let bar = indicatif::ProgressBar::new(study.cases.len() as u64);
+    let measured = run_measured(&study, jobs, None, &out.join("tubes-results.csv"), &bar)?;
     bar.finish_and_clear();
+    let gains = gains_of(&measured);
     let mut rows = Vec::new();
     for length in LENGTHS {
         for (name, _) in CONTROLLERS {
@@ -60,18 +67,18 @@ pub fn run(systems: &Path, out: &Path, kp: f64, jobs: usize) -> Result<Vec<Row>,
             rows.push(Row { length, controller: name, equal, best });
         }
     }
-    write_table(out, &rows, kp)?;
+    write_table(out, &rows, kp, &gains)?;
     plot(&out.join("tubes.png"), &rows, kp)?;
     Ok(rows)
 }
 
-fn write_table(out: &Path, rows: &[Row], kp: f64) -> Result<(), Error> {
+fn write_table(out: &Path, rows: &[Row], kp: f64, gains: &[f64]) -> Result<(), Error> {
     let mut csv = String::from("tube_m,controller,kp,e_rms_m,e_max_m,limit_cycle,unsettled,best_kp,best_e_rms_m,best_e_max_m\n");
     let mut md = String::new();
     let _ = writeln!(md, "# Tracking error against tube length (1 Hz)\n");
     let _ = writeln!(
         md,
-        "P, PD and PZ at the equal gain {kp} A/m and at each one's best stable gain of the scan {GAINS:?} A/m (lowest RMS \
+        "P, PD and PZ at the equal gain {kp} A/m and at each one's best stable gain of the scan {gains:?} A/m (lowest RMS \
          error without a limit cycle); PZ's poles tuned at each length's operating point. Settled measures of DESIGN §6.\n"
     );
     let _ =

@@ -1,8 +1,11 @@
 //! `rig`: the rig's own tools, on the general engine.
 //!
 //! - `rig study thesis --out DIR [--systems fmu] [--kp 7.5] [--jobs N]`: the
-//!   thesis matrix and each controller's gain scan; writes summary.csv,
-//!   summary.md and the plots.
+//!   thesis matrix and each controller's gain scan (crates/rig/studies/);
+//!   writes summary.csv, summary.md, the plots and the results tables.
+//! - `rig study tubes --out DIR`: tracking error against tube length.
+//! - `rig study FILE.toml --out DIR [--series]`: any study file, with the
+//!   rig's `thesis` metric kind besides the engine's.
 //! - `rig ssd --out DIR`: writes the variants' SSDs (rig.ssd, rig-long.ssd).
 //! - `rig reference [--system fmu/rig.ssp] [--stop S] [--delta D] [--csv FILE]`:
 //!   the monolithic rig with the system's bound values (PZ at the documented
@@ -26,9 +29,10 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a study: `thesis` is the thesis's matrix of tubes, controllers and
-    /// frequencies; `tubes` the tracking error against tube length.
+    /// frequencies; `tubes` the tracking error against tube length; a .toml
+    /// path is a study file, which may use the rig's `thesis` metric kind.
     Study {
-        /// The study; only `thesis`.
+        /// thesis, tubes, or a study file (.toml).
         study: String,
         /// Folder for summary.csv, summary.md and the plots.
         #[arg(long)]
@@ -46,6 +50,9 @@ enum Command {
         /// The cylinder's chamber model: 1 energy equation (default), 0 polytropic.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=1))]
         thermal_model: i32,
+        /// For a study file: also write each case's time series to DIR/cases/<case>.csv.
+        #[arg(long)]
+        series: bool,
     },
     /// Tune PZ's poles at each variant's operating point (1 Hz, PZ at the
     /// equal gain), for both chamber models; --write updates crates/rig/src/tuned.rs.
@@ -121,18 +128,28 @@ fn tune(systems: &std::path::Path, kp: f64, write: bool) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Study { study, out, systems, kp, jobs, thermal_model } => {
+        Command::Study { study, out, systems, kp, jobs, thermal_model, series } => {
             let jobs_or_cores = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
-            if study == "tubes" {
+            if study.ends_with(".toml") {
+                rig::studies::run_file(std::path::Path::new(&study), &out, jobs_or_cores, series)
+                    .map_err(|e| e.to_string())
+                    .and_then(|(ran, failed)| {
+                        println!("ran {ran} cases, {failed} failed; wrote {}/results.csv", out.display());
+                        if failed == 0 {
+                            Ok(())
+                        } else {
+                            Err(format!("{failed} of {ran} cases failed; see results.csv"))
+                        }
+                    })
+            } else if study == "tubes" {
                 let kp = kp.unwrap_or(ControllerParams::DEFAULT.kp);
                 rig::tubes::run(&systems, &out, kp, jobs_or_cores)
                     .map_err(|e| e.to_string())
                     .map(|rows| println!("{} rows; wrote {}/tubes.csv, tubes.md, tubes.png", rows.len(), out.display()))
             } else if study != "thesis" {
-                Err(format!("unknown study \"{study}\"; the studies are: thesis, tubes"))
+                Err(format!("unknown study \"{study}\"; the studies are: thesis, tubes, or a study file (.toml)"))
             } else {
-                let jobs = jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |j| j as usize);
-                rig::thesis::run_with(&systems, &out, kp, jobs, cylinder::ThermalModel::from_index(thermal_model)).map_err(|e| e.to_string()).map(|(results, kp)| {
+                rig::thesis::run_with(&systems, &out, kp, jobs_or_cores, cylinder::ThermalModel::from_index(thermal_model)).map_err(|e| e.to_string()).map(|(results, kp)| {
                     println!(
                         "{} cases at the equal gain {kp} A/m; wrote {}/summary.csv, summary.md, tracking.png, errors.png, efficiency.png",
                         results.len(),
