@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="tube" guid="{b39941cd-369a-5a54-982b-613f0620a5a4}" description="Pneumatic tube as a transmission line (TLM ports at both ends), with lag compensation for Jacobi masters" version="0.1.0" generationTool="fmi2-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="tube" guid="{a5806b63-1d3c-5bf9-adbc-10e971302ed1}" description="Pneumatic tube as a transmission line (TLM ports at both ends), with lag compensation for Jacobi masters" version="0.1.0" generationTool="fmi2-export 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="tube" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="K">
@@ -85,8 +85,8 @@
     <ScalarVariable name="heat_transfer" valueReference="15" description="Heat transfer to the wall in model 0 (isothermal at DC, isentropic at high frequency); off: isentropic" causality="parameter" variability="fixed" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <ScalarVariable name="n_segments" valueReference="16" description="Number of segments of model 0" causality="parameter" variability="fixed" initial="exact">
-      <Integer min="1" max="1000" start="20"/>
+    <ScalarVariable name="n_segments" valueReference="16" description="Number of segments of model 0; 0: automatic, segments of at most a quarter wavelength at 1 kHz (2 to 20)" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="0" max="1000" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="p_init" valueReference="17" description="Initial uniform pressure; &lt;= 0 adopts the first valid end pressure (p_b before p_a)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="Pa" start="0"/>

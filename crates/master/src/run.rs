@@ -234,7 +234,10 @@ impl Run {
         for k in 0..total {
             let t = self.start + k as f64 * self.step;
             let t_next = (self.start + (k + 1) as f64 * self.step).min(self.stop);
-            let h = t_next - t;
+            // The step as given, not t_next − t, which wanders in its last
+            // bits: FMUs keep what they derive from h (a valve's exact
+            // spool map) while it stays the same. Only a shorter last step differs.
+            let h = if t_next - t < self.step * (1.0 - 1e-9) { t_next - t } else { self.step };
             let stepped = match &self.inputs {
                 Some(inputs) => inputs.at(t).try_for_each(|(port, value)| system.set_input(port, value)),
                 None => Ok(()),

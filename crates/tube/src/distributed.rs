@@ -301,7 +301,7 @@ struct GridPlan {
 impl Distributed {
     pub fn new(params: &TubeParams, p0: f64) -> Self {
         // Resistors: one between each two segments, or one in the middle.
-        let n = params.n_segments.saturating_sub(1).max(1);
+        let n = params.segments().saturating_sub(1).max(1);
         Distributed {
             zc: params.zc(),
             tau: params.delay(),
@@ -331,7 +331,7 @@ impl Distributed {
     /// arithmetic, so that the work can be checked before anything is built.
     fn plan(&self, h: f64) -> GridPlan {
         let n = self.n;
-        let segments = self.params.n_segments.max(1);
+        let segments = self.params.segments().max(1);
         // End elements: whole segments, or half the line for N = 1.
         let tau_end = if segments >= 2 { self.tau / segments as f64 } else { self.tau / 2.0 };
         // Budget a→b: Λ + interior + τ_e = τ − (compensated lag).

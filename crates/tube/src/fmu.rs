@@ -80,10 +80,10 @@ static VARIABLES: [Variable<TubeFmu>; 18] = {
             |m| m.params.n_segments as i32,
             |m, n| m.params.n_segments = n as usize,
             d.n_segments as i32,
-            1,
+            0,
             1000,
         )
-        .describe("Number of segments of model 0"),
+        .describe("Number of segments of model 0; 0: automatic, segments of at most a quarter wavelength at 1 kHz (2 to 20)"),
         Var::parameter("p_init", |m| &mut m.p_init, 0.0)
             .unit("Pa")
             .describe("Initial uniform pressure; <= 0 adopts the first valid end pressure (p_b before p_a)"),

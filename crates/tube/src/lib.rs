@@ -114,9 +114,16 @@ pub struct TubeParams {
     /// factor): isothermal at DC, isentropic at high frequency. Off, the
     /// line is isentropic as DESIGN §3.2 has it.
     pub heat_transfer: bool,
+    /// Segments of model 0; 0 picks them from the length ([`TubeParams::segments`]).
     pub n_segments: usize,
     pub lag_compensation: bool,
 }
+
+/// The bandwidth an automatic line resolves [Hz]: segments of at most a
+/// quarter wavelength at this frequency.
+pub const AUTO_BANDWIDTH: f64 = 1000.0;
+/// Most segments an automatic line takes (DESIGN §4's N).
+pub const AUTO_MAX_SEGMENTS: usize = 20;
 
 impl Default for TubeParams {
     fn default() -> Self {
@@ -125,7 +132,8 @@ impl Default for TubeParams {
 }
 
 impl TubeParams {
-    /// DESIGN §4: 4 mm bore, 0.55 m ("short"), 20 segments.
+    /// DESIGN §4: 4 mm bore, 0.55 m ("short"); segments picked from the
+    /// length (DESIGN §4 allows a bandwidth rule in place of N = 20).
     pub const DEFAULT: TubeParams = TubeParams {
         length: 0.55,
         diameter: air::TUBE_DIAMETER,
@@ -134,7 +142,7 @@ impl TubeParams {
         model: TubeModel::Distributed,
         friction: Friction::FrequencyDependent,
         heat_transfer: false,
-        n_segments: 20,
+        n_segments: 0,
         lag_compensation: true,
     };
 
@@ -169,6 +177,21 @@ impl TubeParams {
     /// Δp/ṁ = R_t·L·R·T/(p·A) [Pa·s/kg].
     pub fn resistance(&self, p: f64) -> f64 {
         self.friction() * self.length * air::R * self.temperature / (p * self.area())
+    }
+
+    /// Segments of model 0: `n_segments`, or when it is 0, segments of at
+    /// most a quarter wavelength at [`AUTO_BANDWIDTH`], N = ⌈4·L·f/c⌉,
+    /// from 2 to [`AUTO_MAX_SEGMENTS`].
+    pub fn segments(&self) -> usize {
+        if self.n_segments > 0 {
+            return self.n_segments;
+        }
+        let wanted = (4.0 * self.length * AUTO_BANDWIDTH / self.sound_speed()).ceil();
+        if wanted.is_finite() {
+            (wanted as usize).clamp(2, AUTO_MAX_SEGMENTS)
+        } else {
+            AUTO_MAX_SEGMENTS
+        }
     }
 
     /// Mass per unit pressure of the line's compliance, A·L/c² [kg/Pa].
@@ -250,7 +273,8 @@ impl Tube {
             return Err(format!(
                 "the line's grid for a step of {h:e} s would hold more than {MAX_CELLS} waves \
                  (length {} m, {} segments); make the step longer or the tube shorter",
-                self.params.length, self.params.n_segments
+                self.params.length,
+                self.params.segments()
             ));
         }
         if work.substeps > MAX_SUBSTEPS_PER_STEP {
