@@ -75,7 +75,7 @@ def test_controller_samples_the_sine_reference_exactly():
 BAD_PARAMETERS = [
     ("tube", "length", 0.0, "> 0"),
     ("tube", "diameter", -0.004, "> 0"),
-    ("tube", "n_segments", 0, "[1, 1000]"),
+    ("tube", "n_segments", -1, "[0, 1000]"),
     ("tube", "model", 7, "[0, 2]"),
     ("cylinder", "bore", 0.0, "> 0"),
     ("cylinder", "rod", 0.03, "smaller than"),

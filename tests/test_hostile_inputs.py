@@ -82,9 +82,8 @@ def test_a_huge_step_is_refused_not_run(name, slaves, recorder):
         fmu.setReal([slave.vr["p_init"]], [4e5])
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    # The cylinder and controller refuse it by their limits; the tube's
-    # line takes it and blows up, which its mass check catches.
-    refused(fmu, recorder, lambda: fmu.doStep(0.0, 1e300), "went to" if name == "tube" else "1e300")
+    # Each refuses it by its limits: the tube's is a million times its delay.
+    refused(fmu, recorder, lambda: fmu.doStep(0.0, 1e300), "times the tube's delay" if name == "tube" else "1e300")
 
 
 def test_the_controller_refuses_samples_it_cannot_count(slaves, recorder):

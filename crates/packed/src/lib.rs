@@ -352,7 +352,9 @@ impl PackedSystem {
     }
 
     fn inner_step(&mut self, end: f64, scheme: Scheme) -> Result<Option<usize>, String> {
-        let h = end - self.inner_time;
+        // The inner step as given, as the master's run passes it; only a shorter one differs.
+        let (step, gap) = (self.step_size(), end - self.inner_time);
+        let h = if gap < step * (1.0 - 1e-9) { gap } else { step };
         self.hand_in()?;
         let ended = self.system.step(self.inner_time, h, scheme, None).map_err(|e| e.to_string())?;
         self.inner_time = end;

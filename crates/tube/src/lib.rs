@@ -37,6 +37,8 @@ pub const P_FLOOR: f64 = 1_000.0;
 pub const MAX_HISTORY: usize = 1 << 20;
 /// Most grid cells (stored waves) a line may hold: about 8e6, 64 MB.
 pub const MAX_CELLS: usize = 1 << 23;
+/// The longest step a line takes, in multiples of its delay L/c.
+pub const MAX_STEP_PER_DELAY: f64 = 1e6;
 /// Most grid steps one doStep may take.
 pub const MAX_SUBSTEPS_PER_STEP: usize = 1 << 16;
 
@@ -262,6 +264,12 @@ impl Tube {
             Line::Lumped(line) => line.work(h),
         };
         let tau = self.params.delay();
+        if h > MAX_STEP_PER_DELAY * tau {
+            return Err(format!(
+                "a step of {h:e} s is more than {MAX_STEP_PER_DELAY:e} times the tube's delay of {tau:e} s: \
+                 the line cannot carry a wave over it (its stored mass would be rounding times the step); take shorter steps"
+            ));
+        }
         if work.history > MAX_HISTORY {
             return Err(format!(
                 "a step of {h:e} s on a delay of {tau:e} s needs more than {MAX_HISTORY} samples of end history; \
