@@ -78,9 +78,11 @@ pub struct Instance<M: Model> {
     /// Per value reference − 1: where the value lives and when it may be
     /// set, resolved once so that a get or set is an index and a mask test.
     access: Vec<Access<M>>,
-    /// The Real outputs and calculated parameters, checked after every step:
-    /// table position and where each lives.
+    /// The Real outputs, checked after every step, then the calculated
+    /// parameters, checked after initialization too: table position and
+    /// where each lives.
     results: Vec<(usize, Field<M>)>,
+    outputs: usize,
 }
 
 /// A variable as the value functions need it.
@@ -97,14 +99,17 @@ impl<M: Model> Instance<M> {
     pub fn new(model: M, logger: Logger, guid: String, resources: Option<PathBuf>) -> Self {
         let table = model.variables();
         let access = table.iter().map(|v| Access { field: v.field, settable: [v.settable(true), v.settable(false)] }).collect();
-        let results = table
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| {
-                v.field.kind() == Kind::Real && matches!(v.causality, Causality::Output | Causality::CalculatedParameter)
-            })
-            .map(|(k, v)| (k, v.field))
-            .collect();
+        let real = |causality: Causality| -> Vec<(usize, Field<M>)> {
+            table
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.field.kind() == Kind::Real && v.causality == causality)
+                .map(|(k, v)| (k, v.field))
+                .collect()
+        };
+        let mut results = real(Causality::Output);
+        let outputs = results.len();
+        results.extend(real(Causality::CalculatedParameter));
         Instance {
             model,
             phase: Phase::Instantiated,
@@ -119,6 +124,7 @@ impl<M: Model> Instance<M> {
             strings: Vec::new(),
             access,
             results,
+            outputs,
         }
     }
 
@@ -204,7 +210,7 @@ impl<M: Model> Instance<M> {
         self.check_parameters()?;
         let (model, mut ctx) = self.context();
         model.initialize(&mut ctx)?;
-        self.check_results()?;
+        self.check_results(true)?;
         self.dirty = false;
         Ok(())
     }
@@ -464,7 +470,7 @@ impl<M: Model> Instance<M> {
         }
         let (model, mut ctx) = self.context();
         let end = model.do_step(t, h, &mut ctx)?;
-        self.check_results()?;
+        self.check_results(false)?;
         self.time = t + h;
         match end {
             StepEnd::Continue => Ok(Status::Ok),
@@ -575,8 +581,11 @@ impl<M: Model> Instance<M> {
     }
 
     /// A model that computes a NaN or an infinity has failed.
-    fn check_results(&mut self) -> Result<(), String> {
-        for i in 0..self.results.len() {
+    /// A NaN or infinite output (and with `calculated`, calculated
+    /// parameter) is an error naming it.
+    fn check_results(&mut self, calculated: bool) -> Result<(), String> {
+        let checked = if calculated { self.results.len() } else { self.outputs };
+        for i in 0..checked {
             let (k, field) = self.results[i];
             let value = match field {
                 Field::Real(f) => *f(&mut self.model),

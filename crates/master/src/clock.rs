@@ -114,6 +114,9 @@ pub struct CallClock {
     capacity: usize,
     /// Copied into a forked child unchanged, so both read one monotonic clock.
     epoch: Instant,
+    /// Whether a doStep's start is timed (for a step timeout); otherwise
+    /// only marked, which saves a clock read per doStep.
+    timed: std::sync::atomic::AtomicBool,
 }
 
 impl CallClock {
@@ -122,7 +125,7 @@ impl CallClock {
         let capacity = instances.max(1);
         // Zeroed memory is valid atomics: no call running.
         let memory = SharedMemory::new(capacity * std::mem::size_of::<Slot>())?;
-        Ok(CallClock { memory, capacity, epoch: Instant::now() })
+        Ok(CallClock { memory, capacity, epoch: Instant::now(), timed: false.into() })
     }
 
     fn slot(&self, instance: usize) -> Option<&Slot> {
@@ -136,6 +139,12 @@ impl CallClock {
         self.epoch.elapsed().as_micros() as u64 + 1
     }
 
+    /// Times every doStep from now on, for a step timeout (set before a
+    /// child is forked, which copies it).
+    pub fn time_steps(&self) {
+        self.timed.store(true, Relaxed);
+    }
+
     /// `instance` begins `call`; a doStep also notes its time and start.
     pub fn enter(&self, instance: usize, call: Call, time: Option<f64>) {
         if let Some(slot) = self.slot(instance) {
@@ -143,7 +152,7 @@ impl CallClock {
                 slot.time.store(t.to_bits(), Relaxed);
             }
             if call == Call::DoStep {
-                slot.started.store(self.micros(), Relaxed);
+                slot.started.store(if self.timed.load(Relaxed) { self.micros() } else { u64::MAX }, Relaxed);
             }
             slot.call.store(call as u64, Relaxed);
         }
@@ -171,7 +180,8 @@ impl CallClock {
                 let slot = self.slot(instance)?;
                 let call = Call::from_code(slot.call.load(Relaxed))?;
                 let started = slot.started.load(Relaxed);
-                let for_seconds = if started == 0 { 0.0 } else { self.micros().saturating_sub(started) as f64 * 1e-6 };
+                let for_seconds =
+                    if started == 0 || started == u64::MAX { 0.0 } else { self.micros().saturating_sub(started) as f64 * 1e-6 };
                 Some(Running { instance, call, time: f64::from_bits(slot.time.load(Relaxed)), for_seconds })
             })
             .collect()
@@ -190,6 +200,7 @@ mod tests {
     #[test]
     fn a_forked_child_writes_where_the_parent_reads() {
         let clock = CallClock::new(3).unwrap();
+        clock.time_steps();
         // SAFETY: the child only stores into the shared slots and exits at once.
         let pid = unsafe { libc::fork() };
         if pid == 0 {

@@ -355,6 +355,9 @@ impl Observer for Forward<'_> {
 /// [`Run::execute`] with the engine in a child process.
 pub fn execute(run: &Run, system: &System, observers: &mut [&mut dyn Observer]) -> Result<Report, Error> {
     single_threaded("--isolate")?;
+    if run.step_timeout.is_some() {
+        system.clock.time_steps();
+    }
     let columns: Vec<Column> = system.outputs().into_iter().map(|(name, unit)| Column { name, unit }).collect();
     let ring = Ring::new(columns.len())?;
     let began = Instant::now();
@@ -521,6 +524,9 @@ pub fn run_cases(
     };
     let spawn = |workers: &[Worker]| -> Result<Worker, Error> {
         let clock = Arc::new(CallClock::new(WORKER_CLOCK_SLOTS)?);
+        if step_timeout.is_some() {
+            clock.time_steps();
+        }
         let (case_in, case_out) = pipe()?;
         let (outcome_in, outcome_out) = pipe()?;
         let others: Vec<i32> = workers.iter().flat_map(|w| [w.to.as_raw_fd(), w.from.as_raw_fd()]).collect();

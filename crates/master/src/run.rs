@@ -274,6 +274,7 @@ impl Watchdog {
         let rescues: Vec<Box<dyn Fn() + Send>> = observers.iter().filter_map(|o| o.rescue()).collect();
         let names: Vec<String> = system.components.iter().map(|c| c.name.clone()).collect();
         let clock = system.clock.clone();
+        clock.time_steps();
         let stop = Arc::new(AtomicBool::new(false));
         let quit = stop.clone();
         let thread = std::thread::spawn(move || {

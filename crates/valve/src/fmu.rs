@@ -129,7 +129,7 @@ static VARIABLES: [Variable<ValveFmu>; 23] = {
 
 impl ValveFmu {
     fn update_port(&mut self, valve: &Valve) {
-        let port = valve.connect(self.spool.x, self.c, self.zc);
+        let port = valve.connect_near(self.spool.x, self.c, self.zc, self.p);
         self.x_spool = self.spool.x;
         self.p = port.p;
         self.mdot = port.mdot;

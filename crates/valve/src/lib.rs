@@ -13,7 +13,7 @@ pub mod spool;
 use serde::{Deserialize, Serialize};
 
 pub use orifice::FlowFunction;
-pub use port::{solve_port, PortFlow, P_FLOOR};
+pub use port::{solve_port, solve_port_near, PortFlow, P_FLOOR};
 pub use spool::{Spool, SpoolParams};
 
 /// How the opening maps to an effective area.
@@ -177,6 +177,17 @@ impl Valve {
         solve_port(c, zc, self.params.p_exhaust.min(self.params.p_supply), self.params.p_supply.max(self.params.p_exhaust), |p| {
             self.flows_through(openings, p)
         })
+    }
+
+    /// [`Valve::connect`] warm-started from `guess`, the last step's port
+    /// pressure ([`solve_port_near`]): the same root, fewer flow evaluations.
+    pub fn connect_near(&self, x_s: f64, c: f64, zc: f64, guess: f64) -> PortFlow {
+        if zc <= 0.0 {
+            return self.connect(x_s, c, zc);
+        }
+        let openings = self.params.openings(x_s);
+        let (low, high) = (self.params.p_exhaust.min(self.params.p_supply), self.params.p_supply.max(self.params.p_exhaust));
+        solve_port_near(c, zc, low, high, guess, |p| self.flows_through(openings, p))
     }
 }
 

@@ -74,6 +74,42 @@ pub fn solve_port(c: f64, zc: f64, p_low: f64, p_high: f64, paths: impl Fn(f64) 
     at(brent(residual, lo, hi, f_lo, f_hi))
 }
 
+/// [`solve_port`] warm-started from `guess`, the last step's pressure: the
+/// same root to machine precision in about half the flow evaluations when
+/// the port moved little. Since ṁ falls with p, f′ ≥ 1, so the root lies
+/// within |f(g)| of any g: the point g − f(g) brackets it with g, and Brent
+/// refines that bracket. When it does not bracket (a guess at or below the
+/// floor, rounding), the physics-bracketed solve runs as before.
+pub fn solve_port_near(c: f64, zc: f64, p_low: f64, p_high: f64, guess: f64, paths: impl Fn(f64) -> (f64, f64)) -> PortFlow {
+    let residual = |p: f64| {
+        let (s, e) = paths(p);
+        p - c - zc * (s - e)
+    };
+    let at = |p: f64| {
+        let (s, e) = paths(p);
+        PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e }
+    };
+    if guess.is_finite() && guess > P_FLOOR {
+        let f_guess = residual(guess);
+        if f_guess == 0.0 {
+            return at(guess);
+        }
+        let other = guess - f_guess;
+        if other.is_finite() && other > P_FLOOR {
+            let f_other = residual(other);
+            if f_other == 0.0 {
+                return at(other);
+            }
+            if (f_other > 0.0) != (f_guess > 0.0) {
+                let (lo, hi, f_lo, f_hi) =
+                    if f_guess < 0.0 { (guess, other, f_guess, f_other) } else { (other, guess, f_other, f_guess) };
+                return at(brent(residual, lo, hi, f_lo, f_hi));
+            }
+        }
+    }
+    solve_port(c, zc, p_low, p_high, paths)
+}
+
 /// Brent–Dekker root finding on a sign-changing bracket, to machine precision.
 fn brent(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) -> f64 {
     let (mut c, mut fc) = (a, fa);
@@ -134,6 +170,28 @@ fn brent(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb: f6
 #[cfg(test)]
 mod tests {
     use crate::{Valve, ValveParams};
+
+    #[test]
+    fn a_warm_start_finds_the_cold_solves_root_from_any_guess_and_impedance() {
+        let p = ValveParams::default();
+        let v = Valve::new(p.clone());
+        let mut worst: f64 = 0.0;
+        for k in 0..=8 {
+            let zc = 10f64.powi(k);
+            for x in [0.0, 0.3 * p.x_max(), p.x_center(), 0.7 * p.x_max(), p.x_max()] {
+                for c in [-5e5, 0.0, 1e5, 3e5, 6e5, 9e5, 2e6] {
+                    let cold = v.connect(x, c, zc);
+                    for guess in [0.0, -1.0, f64::NAN, 1.5e3, cold.p, cold.p * (1.0 + 1e-9), cold.p * 0.9, 2e5, 7e5, 1e9] {
+                        let warm = v.connect_near(x, c, zc, guess);
+                        let residual = (warm.p - c - zc * warm.mdot).abs() / c.abs().max(1e5);
+                        assert!(residual < 1e-9 || warm.p == crate::P_FLOOR, "Zc {zc}, x {x}, c {c}, guess {guess}: {warm:?}");
+                        worst = worst.max((warm.p - cold.p).abs() / cold.p);
+                    }
+                }
+            }
+        }
+        assert!(worst < 1e-12, "warm and cold roots differ by {worst:e}");
+    }
 
     #[test]
     fn port_equation_holds_from_exhaust_to_supply_for_any_impedance() {
