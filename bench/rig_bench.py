@@ -13,8 +13,8 @@ Build first (bash fmu/build.sh). The peer tools get venvs of their own,
 pinned, made on first use by bench/venv.sh: fmpy 0.3.27 for its C
 FMUContainer (.venv-container, as the tests), fmu-manipulation-toolbox 2.0
 (.venv-bench-fmt) and CoFmuPy 1.0.0 (.venv-bench-cofmupy, about 1 GB).
-With --callgrind it also counts, under valgrind, the share of the master's
-instructions spent outside FMI calls.
+With --callgrind it also counts, under valgrind, the instructions per
+communication step of each component and of the master's own stepping.
 """
 
 import argparse
@@ -93,26 +93,59 @@ def python_simulation(python, fmu, stop, interval, out, column):
             f"np.savetxt({str(out)!r}, np.c_[r['time'], r[{column!r}]], delimiter=',', header='time,cylinder.x', comments='')"]
 
 
-def callgrind_overhead(tmp, h):
-    """Instruction shares of the master under callgrind, 1 s of rig time."""
-    out = tmp / "callgrind.out"
-    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(MASTER), "run",
-                    str(REPO / "fmu/rig.ssp"), "--stop-time", "1", "--step", str(h), "--output-interval", "1e-3",
-                    "--output", str(tmp / "callgrind.csv")], check=True, capture_output=True)
-    text = subprocess.run(["callgrind_annotate", "--inclusive=yes", str(out)], check=True, capture_output=True,
-                          text=True).stdout
-    inclusive = {}
-    for line in text.splitlines():
-        m = re.match(r"\s*([\d,]+) \([ \d.]+%\)\s+\S*?:(.+?) \[", line)
-        if m:
-            name = m.group(2).strip()
-            inclusive[name] = max(inclusive.get(name, 0), int(m.group(1).replace(",", "")))
-    total = int(re.search(r"([\d,]+) \([ \d.]+%\)\s+PROGRAM TOTALS", text).group(1).replace(",", ""))
-    stepping = inclusive["master::system::System::run"]
-    fmi = sum(v for k, v in inclusive.items() if re.fullmatch(r"fmi2(DoStep|[GS]et(Real|Integer|Boolean))", k))
-    # A serial run spawns one thread: the result writer.
-    writer = max((v for k, v in inclusive.items() if k.endswith("Thread>::new::thread_start")), default=0)
-    return total, stepping, fmi, writer
+def inclusive_costs(path):
+    """Inclusive instructions per (object, function) of a callgrind output file:
+    each function's own costs plus those of the calls it makes."""
+    names = {"ob": {}, "fn": {}}
+
+    def name(kind, rest):
+        m = re.match(r"\((\d+)\)(?: (.*))?", rest)
+        if not m:
+            return rest
+        if m.group(2) is not None:
+            names[kind][m.group(1)] = m.group(2)
+        return names[kind].get(m.group(1), m.group(1))
+
+    inclusive, ob, fn, after_call = {}, None, None, False
+    for line in open(path):
+        if line.startswith("ob="):
+            ob = name("ob", line[3:].strip())
+        elif line.startswith("fn="):
+            fn = name("fn", line[3:].strip())
+        elif line.startswith("cob="):
+            name("ob", line[4:].strip())
+        elif line.startswith("cfn="):
+            name("fn", line[4:].strip())
+        elif line.startswith("calls="):
+            after_call = True
+        elif line[:1].isdigit() or line[:1] in "+-*":
+            parts = line.split()
+            if len(parts) >= 2:
+                key = (pathlib.Path(ob or "?").name, fn)
+                inclusive[key] = inclusive.get(key, 0) + int(parts[1])
+            after_call = False
+    return inclusive
+
+
+def callgrind_costs(tmp, h):
+    """Instructions per communication step under callgrind, 1 s of rig time
+    without result rows: each component (its FMI entry points, framework
+    included) and the master's own stepping."""
+    def run(stop, name):
+        out = tmp / name
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(MASTER), "run",
+                        str(REPO / "fmu/rig.ssp"), "--stop-time", str(stop), "--step", str(h), "--output-interval",
+                        str(stop), "--output", str(tmp / "callgrind.csv")], check=True, capture_output=True)
+        return inclusive_costs(out)
+    steps = round(1.0 / h)
+    costs = run(1.0, "callgrind.out")
+    per_object = {}
+    for (obj, fn), c in costs.items():
+        if fn and re.fullmatch(r"fmi2(DoStep|[GS]et(Real|Integer|Boolean))", fn):
+            per_object[obj] = per_object.get(obj, 0) + c
+    stepping = max(c for (obj, fn), c in costs.items() if fn == "master::run::Run::steps_with")
+    master_own = stepping - sum(per_object.values())
+    return {k: v / steps for k, v in per_object.items()}, master_own / steps, stepping / steps
 
 
 def main():
@@ -150,8 +183,8 @@ def main():
     master("bundled master")
     master("bundled master, --threads 2", "--threads", "2")
     master("bundled master, --isolate", "--isolate", note="the FMUs in a child process; rows through shared memory")
-    master("bundled master, tubes with n_segments = 10", "--param", "tube_a.n_segments=10", "--param",
-           "tube_b.n_segments=10", note="not the default line (DESIGN: N = 20)")
+    master("bundled master, tubes with n_segments = 20", "--param", "tube_a.n_segments=20", "--param",
+           "tube_b.n_segments=20", note="DESIGN's fixed N; the default picks 7 segments for 0.55 m")
     csv = tmp / "monolithic.csv"
     row(f"monolithic rig (no FMI, δ = {h * 1e3:g} ms)",
         fastest([REPO / "target/release/rig", "reference", "--stop", stop, "--delta", h, "--csv", csv], 120, repeat), csv)
@@ -256,12 +289,15 @@ def main():
         print(f"| {name} | {wall:.3f} | {stop / wall:.0f} | {ratio} | {mem:.0f} | {err} | {note} |")
 
     if args.callgrind:
-        total, stepping, fmi, writer = callgrind_overhead(tmp, h)
+        components, master_own, stepping = callgrind_costs(tmp, h)
         print()
-        print(f"callgrind, 1 s of rig time: {total:,} instructions. Stepping loop {stepping / total:.1%} of them, "
-              f"of which outside FMI calls (doStep, get/set) {(stepping - fmi) / stepping:.1%}; "
-              f"start-up and initialization {(total - stepping - writer) / total:.1%}; "
-              f"result writer thread {writer / total:.1%} (runs alongside the loop).")
+        print("callgrind, instructions per communication step (1 s of rig time, no result rows):")
+        instances = {"tube.so": 2, "valve.so": 2}
+        for obj, c in sorted(components.items(), key=lambda kv: -kv[1]):
+            n = instances.get(obj, 1)
+            print(f"  {obj.removesuffix('.so')}: {c / n:,.0f}" + (f" each ({n} instances)" if n > 1 else ""))
+        print(f"  the master's own stepping (propagation, sampling, the loop): {master_own:,.0f}")
+        print(f"  in all: {stepping:,.0f}")
 
 
 if __name__ == "__main__":
