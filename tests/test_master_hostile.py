@@ -265,3 +265,31 @@ def test_the_call_trace_of_an_isolated_run_is_whole_up_to_the_crash(tmp_path):
     steps = [line for line in log.read_text().splitlines() if "fmi2DoStep(" in line]
     # The crashing call never returns, so its line is not written; every earlier one is.
     assert len(steps) == 50 and "currentCommunicationPoint = 0.049" in steps[-1], steps[-3:]
+
+
+def test_the_unpack_cache_sees_a_rewritten_file_with_the_same_size_and_time(tmp_path):
+    """A file seen before is not hashed again while its device, inode, size,
+    mtime and ctime stay; rewriting it changes the ctime, so its new bytes are used."""
+    def stored(text_change):
+        path = tmp_path / f"stored-{len(list(tmp_path.iterdir()))}.fmu"
+        with zipfile.ZipFile(fmu_path("valve")) as src, zipfile.ZipFile(path, "w", zipfile.ZIP_STORED) as dst:
+            for info in src.infolist():
+                data = src.read(info)
+                if info.filename == "modelDescription.xml":
+                    data = text_change(data)
+                dst.writestr(info.filename, data)
+        return path.read_bytes()
+    before = stored(lambda d: d)
+    after = stored(lambda d: d.replace(b'description="Spool position"', b'description="Spool Position"'))
+    assert len(before) == len(after) and before != after
+    fmu = tmp_path / "valve.fmu"
+    fmu.write_bytes(before)
+    old = os.stat(fmu).st_mtime - 3600
+    os.utime(fmu, (old, old))
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
+    inspect = lambda: subprocess.run([str(MASTER), "inspect", str(fmu)], capture_output=True, text=True, env=env).stdout
+    assert "Spool position" in inspect() and "Spool position" in inspect(), "seen, then found by its stat"
+    assert any((tmp_path / "cache" / "fmimaster" / "seen").iterdir())
+    fmu.write_bytes(after)
+    os.utime(fmu, (old, old))
+    assert "Spool Position" in inspect(), "the rewrite changed the ctime: the new bytes are read"

@@ -101,14 +101,29 @@ fn sweep(root: &Path) {
 /// Unpacks `archive` (or finds it in the cache), charging `budget`.
 pub fn unpack(archive: &Path, budget: &Budget) -> Result<Unpacked, Error> {
     let what = archive.display().to_string();
-    let bytes = std::fs::read(archive).map_err(|e| Error::new(format!("cannot open {what}: {e}")))?;
     let root = cache_root()?;
-    let target = root.join(blake3::hash(&bytes).to_hex().as_str());
-    if let Ok(size) = std::fs::read_to_string(target.join(SIZE_FILE)) {
-        if let Ok(size) = size.trim().parse::<u64>() {
-            budget.take(size, &what)?;
-            return Ok(Unpacked { path: target });
+    let cached = |target: PathBuf| -> Option<Result<Unpacked, Error>> {
+        let size = std::fs::read_to_string(target.join(SIZE_FILE)).ok()?.trim().parse::<u64>().ok()?;
+        Some(budget.take(size, &what).map(|()| Unpacked { path: target }))
+    };
+    // A file seen before, unchanged since, skips reading and hashing it.
+    let seen = stat_key(archive).map(|key| root.with_file_name(SEEN_DIR).join(key));
+    if let Some(hash) = seen.as_ref().and_then(|entry| std::fs::read_to_string(entry).ok()) {
+        if let Some(found) = cached(root.join(hash.trim())) {
+            return found;
         }
+    }
+    let bytes = std::fs::read(archive).map_err(|e| Error::new(format!("cannot open {what}: {e}")))?;
+    let hash = blake3::hash(&bytes).to_hex();
+    let target = root.join(hash.as_str());
+    let remember = || {
+        if let Some(entry) = seen.as_ref().filter(|_| settled(archive)) {
+            remember_seen(entry, hash.as_str());
+        }
+    };
+    if let Some(found) = cached(target.clone()) {
+        remember();
+        return found;
     }
     sweep(&root);
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
@@ -128,7 +143,44 @@ pub fn unpack(archive: &Path, budget: &Budget) -> Result<Unpacked, Error> {
             return Err(Error::new(format!("cannot move {what} into the cache at {}", target.display())));
         }
     }
+    remember();
     Ok(Unpacked { path: target })
+}
+
+/// Beside the unpacked folders: what file was seen with which content hash.
+const SEEN_DIR: &str = "seen";
+
+/// What the file system says of a file: device, inode, size, and its
+/// modification and change times to the nanosecond. The same key means the
+/// same bytes, unless they were rewritten, at the same size, within one
+/// tick of the clock that stamps them; [`settled`] rules that out.
+fn stat_key(path: &Path) -> Option<String> {
+    use std::os::unix::fs::MetadataExt;
+    let m = std::fs::metadata(path).ok()?;
+    let text = format!("{}:{}:{}:{}.{}:{}.{}", m.dev(), m.ino(), m.size(), m.mtime(), m.mtime_nsec(), m.ctime(), m.ctime_nsec());
+    Some(blake3::hash(text.as_bytes()).to_hex().to_string())
+}
+
+/// Whether a file's contents last changed more than two seconds ago: a
+/// later write then stamps a later mtime, whatever the file system's clock
+/// tick, and setting the mtime back changes the ctime.
+fn settled(path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(m) = std::fs::metadata(path) else { return false };
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs() as i64);
+    now - m.mtime() > 2
+}
+
+/// Records the content hash of a seen file, written under a temporary name and renamed into place.
+fn remember_seen(entry: &Path, hash: &str) {
+    let Some(dir) = entry.parent() else { return };
+    if std::fs::create_dir_all(dir).is_err() {
+        return;
+    }
+    let temporary = dir.join(format!(".tmp-{}", std::process::id()));
+    if std::fs::write(&temporary, hash).is_ok() && std::fs::rename(&temporary, entry).is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
 }
 
 /// Writes the archive's entries under `dir`; returns the bytes written.
