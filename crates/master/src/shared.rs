@@ -38,14 +38,6 @@ impl SharedMemory {
     pub fn as_ptr(&self) -> *mut u8 {
         self.start
     }
-
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
 }
 
 impl Drop for SharedMemory {

@@ -631,29 +631,14 @@ pub fn run_study(
         let (path, variant) = study.system_of(k);
         (path.into_owned(), variant.map(str::to_string))
     };
-    if let Some(isolation) = isolation {
-        return crate::isolate::run_cases(
-            todo,
-            jobs,
-            system_of,
-            |system, k| {
-                let path = series.map(|dir| dir.join(format!("{k}.csv")));
-                run_case(system, study, k, path.as_deref())
-            },
-            isolation.step_timeout,
-            done,
-        );
+    let run = |system: &System, k: usize| {
+        let path = series.map(|dir| dir.join(format!("{k}.csv")));
+        run_case(system, study, k, path.as_deref())
+    };
+    match isolation {
+        Some(isolation) => crate::isolate::run_cases(todo, jobs, system_of, run, isolation.step_timeout, done),
+        None => run_cases(todo, jobs, system_of, run, done),
     }
-    run_cases(
-        todo,
-        jobs,
-        system_of,
-        |system, k| {
-            let path = series.map(|dir| dir.join(format!("{k}.csv")));
-            run_case(system, study, k, path.as_deref())
-        },
-        done,
-    )
 }
 
 /// Runs cases `todo` on `jobs` threads: case k on the system (path and
