@@ -73,34 +73,34 @@ def test_controller_samples_the_sine_reference_exactly():
 
 
 BAD_PARAMETERS = [
-    ("tube", "length", 0.0, "> 0"),
-    ("tube", "diameter", -0.004, "> 0"),
-    ("tube", "n_segments", -1, "[0, 1000]"),
-    ("tube", "model", 7, "[0, 2]"),
-    ("cylinder", "bore", 0.0, "> 0"),
-    ("cylinder", "rod", 0.03, "smaller than"),
-    ("cylinder", "x0", 0.2, "stroke"),
-    ("controller", "mode", 3, "[0, 2]"),
-    ("controller", "sample_time", 0.0, "> 0"),
-    ("valve", "n_holes", 0, "[1, 64]"),
+    ("tube", "length", 0.0, "> 0", "fmi2SetReal"),
+    ("tube", "diameter", -0.004, "> 0", "fmi2SetReal"),
+    ("tube", "n_segments", -1, "[0, 1000]", "fmi2SetInteger"),
+    ("tube", "model", 7, "[0, 2]", "fmi2SetInteger"),
+    ("cylinder", "bore", 0.0, "> 0", "fmi2SetReal"),
+    ("cylinder", "rod", 0.03, "smaller than", "fmi2ExitInitializationMode"),
+    ("cylinder", "x0", 0.2, "stroke", "fmi2ExitInitializationMode"),
+    ("controller", "mode", 3, "[0, 2]", "fmi2SetInteger"),
+    ("controller", "sample_time", 0.0, "> 0", "fmi2SetReal"),
+    ("valve", "n_holes", 0, "[1, 64]", "fmi2SetInteger"),
 ]
 
 
-@pytest.mark.parametrize("name,variable,value,words", BAD_PARAMETERS)
-def test_bad_parameters_are_refused_by_name(name, variable, value, words, recorder):
-    """Integers out of their range at the set (the model keeps them as
-    enumerations or counts); Reals and joint checks at fmi2ExitInitializationMode."""
+@pytest.mark.parametrize("name,variable,value,words,refused_by", BAD_PARAMETERS)
+def test_bad_parameters_are_refused_by_name(name, variable, value, words, refused_by, recorder):
+    """A parameter outside its own range is refused by the setter, so that
+    the error names the call that caused it; joint checks (a rod that does
+    not fit the bore) at fmi2ExitInitializationMode."""
     slave = Slave(fmu_path(name))
     try:
         fmu = slave.instance("bad", recorder)
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
-        if isinstance(value, int):
-            with pytest.raises(FMICallException, match="fmi2SetInteger"):
+        with pytest.raises(FMICallException, match=refused_by):
+            if isinstance(value, int):
                 fmu.setInteger([slave.vr[variable]], [value])
-        else:
-            fmu.setReal([slave.vr[variable]], [value])
-            with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
+            else:
+                fmu.setReal([slave.vr[variable]], [value])
                 fmu.exitInitializationMode()
         message = recorder.errors()[-1]
         assert f'"{variable}"' in message and words in message, message

@@ -590,3 +590,14 @@ def test_the_thesis_results_tables_hold_the_summarys_numbers(tmp_path):
     for s, r in zip(summary, results):
         assert float(s["e_rms_m"]) == float(r["thesis.e_rms"]) and float(s["frequency_hz"]) == float(r["controller.ref_frequency"])
         assert float(s["eta_cylinder"]) == round(float(r["thesis.eta_cylinder"]), 5)
+
+
+def test_a_parameter_out_of_range_is_reported_once_naming_the_setter():
+    result = master("run", ssp_path("rig"), "--param", "tube_a.length=-1", "--stop-time", 0.01, check=False)
+    assert result.returncode == 1
+    assert result.stderr.count("must be > 0") == 1, result.stderr
+    assert 'tube_a.length = -1: tube_a: fmi2SetReal returned fmi2Error' in result.stderr, result.stderr
+    # Asked for, errors are echoed as they are logged, and the report still follows.
+    loud = master("run", ssp_path("rig"), "--param", "tube_a.length=-1", "--stop-time", 0.01, "--log-level", "error",
+                  check=False)
+    assert loud.stderr.count("must be > 0") == 2 and "[tube_a] Error" in loud.stderr, loud.stderr

@@ -143,13 +143,16 @@ def test_wrong_guid_is_refused_with_a_message(valve, recorder):
     assert any("does not match" in m for m in recorder.errors()), recorder.messages
 
 
-def test_out_of_range_parameters_are_refused_at_exit_initialization(valve, recorder):
-    for name, value, words in [("A_max", -1.0, "> 0"), ("p_exhaust", 8e5, "p_supply"), ("Cd", 1.5, "exceed")]:
+def test_out_of_range_parameters_are_refused_by_the_setter_or_at_exit_initialization(valve, recorder):
+    # Outside its own range: the setter refuses it. Against another parameter: the exit does.
+    for name, value, words, refused_by in [("A_max", -1.0, "> 0", "fmi2SetReal"),
+                                           ("p_exhaust", 8e5, "p_supply", "fmi2ExitInitializationMode"),
+                                           ("Cd", 1.5, "exceed", "fmi2ExitInitializationMode")]:
         fmu = valve.instance(f"bad_{name}", recorder)
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
-        fmu.setReal([valve.vr[name]], [value])
-        with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
+        with pytest.raises(FMICallException, match=refused_by):
+            fmu.setReal([valve.vr[name]], [value])
             fmu.exitInitializationMode()
         assert f'"{name}"' in recorder.errors()[-1] and words in recorder.errors()[-1], recorder.errors()
     # An Integer out of its range is refused at the set already.

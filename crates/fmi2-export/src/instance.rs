@@ -90,6 +90,9 @@ struct Access<M> {
     field: Field<M>,
     /// Settable in Instantiated/InitializationMode, and after.
     settable: [bool; 2],
+    /// A parameter with a range: checked as it is set, so that the error
+    /// names the setter (inputs are checked at initialization and by the model).
+    ranged: bool,
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
@@ -98,7 +101,14 @@ type Outcome = Result<Status, String>;
 impl<M: Model> Instance<M> {
     pub fn new(model: M, logger: Logger, guid: String, resources: Option<PathBuf>) -> Self {
         let table = model.variables();
-        let access = table.iter().map(|v| Access { field: v.field, settable: [v.settable(true), v.settable(false)] }).collect();
+        let access = table
+            .iter()
+            .map(|v| Access {
+                field: v.field,
+                settable: [v.settable(true), v.settable(false)],
+                ranged: v.causality == Causality::Parameter && v.range != crate::variables::Range::Any,
+            })
+            .collect();
         let real = |causality: Causality| -> Vec<(usize, Field<M>)> {
             table
                 .iter()
@@ -387,13 +397,16 @@ impl<M: Model> Instance<M> {
         let column = !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) as usize;
         for (vr, value) in vrs.iter().zip(values) {
             match self.access.get((*vr as usize).wrapping_sub(1)) {
-                Some(Access { field: Field::Real(f), settable }) if settable[column] && value.is_finite() => {
+                Some(Access { field: Field::Real(f), settable, ranged: false }) if settable[column] && value.is_finite() => {
                     *f(&mut self.model) = *value;
                 }
                 _ => {
                     let (k, field) = self.writable(*vr, Kind::Real)?;
                     if !value.is_finite() {
                         return Err(format!("refused {value} for variable \"{}\": values must be finite", self.variable(k).name));
+                    }
+                    if self.access[k].ranged {
+                        self.in_range(k, *value)?;
                     }
                     match field {
                         Field::Real(f) => *f(&mut self.model) = *value,

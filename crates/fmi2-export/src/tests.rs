@@ -177,16 +177,18 @@ fn nan_unknown_references_and_read_only_variables_are_refused_by_name() {
 }
 
 #[test]
-fn bad_parameters_are_refused_at_exit_initialization() {
-    for (vr, value, name) in [(VR_GAIN, -1.0, "gain"), (VR_LIMIT, 1.0, "limit")] {
-        let mut inst = new_instance();
-        inst.set_real(&[vr], &[value]).unwrap();
-        inst.enter_initialization().unwrap();
-        let status =
-            inst.call("fmi2ExitInitializationMode", crate::instance::allowed::INITIALIZATION, |i| i.exit_initialization());
-        assert_eq!(status, Status::Error);
-        assert!(inst.logger.last_message.contains(&format!("\"{name}\"")), "{}", inst.logger.last_message);
-    }
+fn bad_parameters_are_refused_as_set_or_at_exit_initialization() {
+    // A parameter outside its own range is refused by the setter.
+    let mut inst = new_instance();
+    let refused = inst.set_real(&[VR_GAIN], &[-1.0]).unwrap_err();
+    assert!(refused.contains("refused -1 for parameter \"gain\": it must be > 0"), "{refused}");
+    // One the model's own check refuses (parameters together) fails at exit.
+    let mut inst = new_instance();
+    inst.set_real(&[VR_LIMIT], &[1.0]).unwrap();
+    inst.enter_initialization().unwrap();
+    let status = inst.call("fmi2ExitInitializationMode", crate::instance::allowed::INITIALIZATION, |i| i.exit_initialization());
+    assert_eq!(status, Status::Error);
+    assert!(inst.logger.last_message.contains("\"limit\""), "{}", inst.logger.last_message);
     let mut inst = new_instance();
     let refused = inst.set_integer(&[VR_ORDER], &[7]).unwrap_err();
     assert!(refused.contains("refused 7 for parameter \"order\": it must lie in [1, 3]"), "{refused}");

@@ -126,11 +126,12 @@ impl From<Error> for Failure {
 
 fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
     let level = if cli.debug_logging { Some("debug") } else { cli.log_level.as_deref() };
-    let (echo_from, debug) = match level {
-        Some("error") => (3, false),
-        Some("info") => (0, false),
-        Some("debug") => (0, true),
-        _ => (1, false),
+    // At the default level, errors are quoted by the report of the call that failed.
+    let (echo_from, echo_upto, debug) = match level {
+        Some("error") => (3, i32::MAX, false),
+        Some("info") => (0, i32::MAX, false),
+        Some("debug") => (0, i32::MAX, true),
+        _ => (1, 2, false), // warning and discard
     };
     let parameters = cli
         .params
@@ -161,7 +162,7 @@ fn run(cli: RunArgs) -> Result<ExitCode, Failure> {
             std::fs::File::create(path).map_err(|e| Failure::Usage(format!("--log-file {}: {e}", path.display())))?,
         ))),
     };
-    let echo = master::instance::Echo { from: echo_from, trace: cli.trace_fmi_calls, file };
+    let echo = master::instance::Echo { from: echo_from, upto: echo_upto, trace: cli.trace_fmi_calls, file };
     let logging = master::instance::Logging::Echo(std::sync::Arc::new(echo));
     let system = System::load_variant(&cli.system, cli.variant.as_deref(), debug, logging)?;
     let settings = Settings {
@@ -312,14 +313,7 @@ fn inspect(path: &Path, variant: Option<&str>, json: bool) -> Result<(), Error> 
     let is_ssp = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("ssp"));
     let variants = if is_ssp { System::variants(path)? } else { vec![] };
     let free = sys.free_inputs();
-    let bound = |c: usize, vr: u32| {
-        sys.bindings.iter().find(|b| b.component == c && b.vr == vr).map(|b| match &b.value {
-            master::value::Value::Real(x) => x.to_string(),
-            master::value::Value::Integer(i) => i.to_string(),
-            master::value::Value::Boolean(b) => b.to_string(),
-            master::value::Value::String(s) => s.clone(),
-        })
-    };
+    let bound = |c: usize, vr: u32| sys.bindings.iter().find(|b| b.component == c && b.vr == vr).map(|b| b.value.to_string());
     let mut out = std::io::stdout().lock();
     let written = if json {
         let components: Vec<serde_json::Value> = sys

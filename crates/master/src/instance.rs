@@ -41,6 +41,10 @@ pub enum Logging {
 pub struct Echo {
     /// The least status echoed.
     pub from: RawStatus,
+    /// The worst status echoed: at the CLI's default level fmi2Error and
+    /// fmi2Fatal messages are left to the failing call's report, which
+    /// quotes them, so that they are not printed twice.
+    pub upto: RawStatus,
     /// Also every fmi2 call with its arguments and status.
     pub trace: bool,
     /// Instead of stderr.
@@ -50,7 +54,7 @@ pub struct Echo {
 impl Echo {
     /// Messages of `from` and worse to stderr, no trace.
     pub fn stderr(from: RawStatus) -> Logging {
-        Logging::Echo(Arc::new(Echo { from, trace: false, file: None }))
+        Logging::Echo(Arc::new(Echo { from, upto: RawStatus::MAX, trace: false, file: None }))
     }
 
     fn line(&self, text: std::fmt::Arguments) {
@@ -128,7 +132,7 @@ pub unsafe extern "C" fn master_log_message(
             return;
         };
         match &env.logging {
-            Logging::Echo(echo) if status >= echo.from => {
+            Logging::Echo(echo) if status >= echo.from && status <= echo.upto => {
                 echo.line(format_args!("[{}] {} {category}: {message}", env.name, status_name(status)))
             }
             Logging::Echo(_) => {}

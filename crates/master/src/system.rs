@@ -589,7 +589,7 @@ impl System {
             self.components[b.component]
                 .instance
                 .set(b.vr, &b.value)
-                .map_err(|e| Error::new(format!("parameter {} = {:?}: {e}", b.name, b.value)))?;
+                .map_err(|e| Error::new(format!("parameter {} = {}: {e}", b.name, b.value)))?;
         }
         for c in &self.components {
             c.instance.enter_initialization_mode().map_err(call)?;
