@@ -341,9 +341,16 @@ fn inspect(path: &Path, variant: Option<&str>, json: bool) -> Result<(), Error> 
         let connections: Vec<serde_json::Value> = sys
             .connections()
             .into_iter()
-            .map(|(from, to, linear)| match linear {
-                None => serde_json::json!({"from": from, "to": to}),
-                Some((factor, offset)) => serde_json::json!({"from": from, "to": to, "factor": factor, "offset": offset}),
+            .map(|c| {
+                let mut entry = serde_json::json!({"from": c.from, "to": c.to});
+                if let Some((factor, offset)) = c.linear {
+                    entry["factor"] = factor.into();
+                    entry["offset"] = offset.into();
+                }
+                if let Some(mapping) = c.mapping {
+                    entry["mapping"] = mapping.iter().map(|&(s, t)| serde_json::json!([s, t])).collect();
+                }
+                entry
             })
             .collect();
         let doc = serde_json::json!({
@@ -388,11 +395,16 @@ fn inspect(path: &Path, variant: Option<&str>, json: bool) -> Result<(), Error> 
                 }
             }
             writeln!(out, "connections:")?;
-            for (from, to, linear) in sys.connections() {
-                match linear {
-                    None => writeln!(out, "  {from} -> {to}")?,
-                    Some((factor, offset)) => writeln!(out, "  {from} -> {to} (times {factor}, plus {offset})")?,
-                }
+            for c in sys.connections() {
+                let how = match (c.linear, &c.mapping) {
+                    (Some((factor, offset)), _) => format!(" (times {factor}, plus {offset})"),
+                    (None, Some(mapping)) => {
+                        let entries: Vec<String> = mapping.iter().map(|(s, t)| format!("{s} to {t}")).collect();
+                        format!(" (mapped: {}; others pass)", entries.join(", "))
+                    }
+                    (None, None) => String::new(),
+                };
+                writeln!(out, "  {} -> {}{how}", c.from, c.to)?;
             }
             writeln!(out, "unconnected inputs: {}", free.join(", "))
         })()

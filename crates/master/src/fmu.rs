@@ -27,8 +27,73 @@ pub struct ModelDescription {
     pub co_simulation: Option<CoSimulation>,
     #[serde(rename = "DefaultExperiment")]
     pub default_experiment: Option<DefaultExperiment>,
+    #[serde(rename = "UnitDefinitions")]
+    pub unit_definitions: Option<UnitDefinitions>,
     #[serde(rename = "ModelVariables")]
     pub model_variables: ModelVariables,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+pub struct UnitDefinitions {
+    #[serde(rename = "Unit", default)]
+    pub units: Vec<UnitDefinition>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct UnitDefinition {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "BaseUnit")]
+    pub base: Option<BaseUnit>,
+}
+
+/// A unit in SI base units (FMI 2.0 §2.2.2): value in base units = factor·value + offset.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+pub struct BaseUnit {
+    #[serde(rename = "@kg", default)]
+    pub kg: i32,
+    #[serde(rename = "@m", default)]
+    pub m: i32,
+    #[serde(rename = "@s", default)]
+    pub s: i32,
+    #[serde(rename = "@A", default)]
+    pub a: i32,
+    #[serde(rename = "@K", default)]
+    pub k: i32,
+    #[serde(rename = "@mol", default)]
+    pub mol: i32,
+    #[serde(rename = "@cd", default)]
+    pub cd: i32,
+    #[serde(rename = "@rad", default)]
+    pub rad: i32,
+    #[serde(rename = "@factor", default = "one")]
+    pub factor: f64,
+    #[serde(rename = "@offset", default)]
+    pub offset: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl BaseUnit {
+    fn exponents(&self) -> [i32; 8] {
+        [self.kg, self.m, self.s, self.a, self.k, self.mol, self.cd, self.rad]
+    }
+
+    /// The (factor, offset) that takes a value in `self` to one in `to`,
+    /// when both measure the same quantity.
+    pub fn conversion_to(&self, to: &BaseUnit) -> Option<(f64, f64)> {
+        (self.exponents() == to.exponents() && to.factor != 0.0)
+            .then(|| (self.factor / to.factor, (self.offset - to.offset) / to.factor))
+    }
+}
+
+impl ModelDescription {
+    /// The SI definition of a unit this FMU declares.
+    pub fn base_unit(&self, name: &str) -> Option<BaseUnit> {
+        self.unit_definitions.as_ref()?.units.iter().find(|u| u.name == name)?.base
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]

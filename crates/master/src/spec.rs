@@ -61,6 +61,27 @@ pub struct ConnectionSpec {
     pub to: (String, String),
     /// An SSC LinearTransformation: the input gets factor·output + offset.
     pub linear: Option<(f64, f64)>,
+    /// An SSC BooleanMappingTransformation or IntegerMappingTransformation:
+    /// (source, target) entries, Booleans as 0 and 1; unmapped values pass.
+    pub mapping: Option<Mapping>,
+    /// `suppressUnitConversion`: connect different units as they are.
+    pub suppress_unit_conversion: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mapping {
+    Boolean(Vec<(bool, bool)>),
+    Integer(Vec<(i32, i32)>),
+}
+
+impl Mapping {
+    /// The entries as numbers, the way connections carry Integers and Booleans.
+    pub fn entries(&self) -> Vec<(f64, f64)> {
+        match self {
+            Mapping::Boolean(e) => e.iter().map(|&(s, t)| (s as u8 as f64, t as u8 as f64)).collect(),
+            Mapping::Integer(e) => e.iter().map(|&(s, t)| (s as f64, t as f64)).collect(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -101,6 +122,9 @@ const READ: &[&str] = &[
     "Connections",
     "Connection",
     "LinearTransformation",
+    "BooleanMappingTransformation",
+    "IntegerMappingTransformation",
+    "MapEntry",
     "DefaultExperiment",
     "Real",
     "Integer",
@@ -169,7 +193,8 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     if local.starts_with("SignalDictionar") {
                         return Err(Error::new(format!("{}: signal dictionaries are not supported", at())));
                     }
-                    if local.ends_with("Transformation") && !(local == "LinearTransformation" && parent == "Connection") {
+                    let supported = ["LinearTransformation", "BooleanMappingTransformation", "IntegerMappingTransformation"];
+                    if local.ends_with("Transformation") && !(supported.contains(&local.as_str()) && parent == "Connection") {
                         return Err(Error::new(format!("{}: connection transformations ({local}) are not supported", at())));
                     }
                     if local == "System" && parent == "Elements" {
@@ -329,8 +354,55 @@ struct SsdConnection {
     end_element: Option<String>,
     #[serde(rename = "@endConnector")]
     end_connector: Option<String>,
+    #[serde(rename = "@suppressUnitConversion")]
+    suppress_unit_conversion: Option<String>,
     #[serde(rename = "LinearTransformation")]
     linear: Option<SsdLinear>,
+    #[serde(rename = "BooleanMappingTransformation")]
+    boolean_mapping: Option<SsdMapping>,
+    #[serde(rename = "IntegerMappingTransformation")]
+    integer_mapping: Option<SsdMapping>,
+}
+
+#[derive(Deserialize)]
+struct SsdMapping {
+    #[serde(rename = "MapEntry", default)]
+    entries: Vec<SsdMapEntry>,
+}
+
+#[derive(Deserialize)]
+struct SsdMapEntry {
+    #[serde(rename = "@source")]
+    source: Option<String>,
+    #[serde(rename = "@target")]
+    target: Option<String>,
+}
+
+impl SsdMapping {
+    /// The entries, each parsed by `parse`; a source given twice is refused.
+    fn entries<T: PartialEq + Copy>(
+        &self,
+        at: &str,
+        parse: impl Fn(&str) -> Option<T>,
+        kind: &str,
+    ) -> Result<Vec<(T, T)>, Error> {
+        let mut out: Vec<(T, T)> = Vec::new();
+        for e in &self.entries {
+            let value = |v: &Option<String>, which: &str| {
+                let text = v.as_deref().ok_or_else(|| Error::new(format!("{at}: a MapEntry lacks its {which}")))?;
+                parse(text.trim()).ok_or_else(|| Error::new(format!("{at}: MapEntry {which} \"{text}\" is not {kind}")))
+            };
+            let (source, target) = (value(&e.source, "source")?, value(&e.target, "target")?);
+            if out.iter().any(|(s, _)| *s == source) {
+                return Err(Error::new(format!(
+                    "{at}: the source {} is mapped twice (SSP: entries must be unambiguous)",
+                    e.source.as_deref().unwrap_or("")
+                )));
+            }
+            out.push((source, target));
+        }
+        Ok(out)
+    }
 }
 
 #[derive(Deserialize)]
@@ -517,7 +589,34 @@ impl SystemSpec {
                     Some((factor, offset))
                 }
             };
-            spec.connections.push(ConnectionSpec { from: (se, sc), to: (ee, ec), linear });
+            let at = format!("{what}: connection {se}.{sc} -> {ee}.{ec}");
+            let mapping = match (c.boolean_mapping, c.integer_mapping) {
+                (Some(_), Some(_)) => return Err(Error::new(format!("{at}: give one transformation, not two"))),
+                (Some(m), None) => Some(Mapping::Boolean(m.entries(
+                    &format!("{at}: BooleanMappingTransformation"),
+                    |t| match t {
+                        "true" | "1" => Some(true),
+                        "false" | "0" => Some(false),
+                        _ => None,
+                    },
+                    "true or false",
+                )?)),
+                (None, Some(m)) => Some(Mapping::Integer(m.entries(
+                    &format!("{at}: IntegerMappingTransformation"),
+                    |t| t.parse::<i32>().ok(),
+                    "an Integer",
+                )?)),
+                (None, None) => None,
+            };
+            if mapping.is_some() && linear.is_some() {
+                return Err(Error::new(format!("{at}: give one transformation, not two")));
+            }
+            let suppress_unit_conversion = match c.suppress_unit_conversion.as_deref().map(str::trim) {
+                None | Some("false") | Some("0") => false,
+                Some("true") | Some("1") => true,
+                Some(other) => return Err(Error::new(format!("{at}: suppressUnitConversion \"{other}\" is not true or false"))),
+            };
+            spec.connections.push(ConnectionSpec { from: (se, sc), to: (ee, ec), linear, mapping, suppress_unit_conversion });
         }
         if let Some(e) = ssd.default_experiment {
             spec.start_time = number(e.start_time.as_deref(), &format!("{what}: DefaultExperiment startTime"))?;
@@ -579,7 +678,13 @@ mod tests {
         assert_eq!(bound, vec![("k", Kind::Real, "2.5"), ("n", Kind::Integer, "3")]);
         assert_eq!(
             spec.connections,
-            vec![ConnectionSpec { from: ("a".into(), "y".into()), to: ("b".into(), "u".into()), linear: None }]
+            vec![ConnectionSpec {
+                from: ("a".into(), "y".into()),
+                to: ("b".into(), "u".into()),
+                linear: None,
+                mapping: None,
+                suppress_unit_conversion: false
+            }]
         );
         assert_eq!((spec.stop_time, spec.step, spec.scheme), (Some(4.0), Some(1e-3), Some(Scheme::GaussSeidel)));
     }

@@ -70,12 +70,22 @@ struct Link {
     to: usize,
     to_vr: u32,
     to_kind: Kind,
-    /// The input gets factor·output + offset (SSC LinearTransformation).
+    /// The input gets factor·output + offset: the SSC LinearTransformation
+    /// after the conversion between the two variables' units.
     linear: Option<(f64, f64)>,
+    /// An Integer or Boolean mapping: its entries in `System::mappings`.
+    mapping: Option<usize>,
 }
 
-/// A connection by name: output, input, LinearTransformation (factor, offset).
-pub type ConnectionView = (String, String, Option<(f64, f64)>);
+/// A connection by name: output, input, and what the input gets: the
+/// output times a factor plus an offset (a LinearTransformation and the
+/// unit conversion), or the output mapped by (source, target) entries.
+pub struct ConnectionView {
+    pub from: String,
+    pub to: String,
+    pub linear: Option<(f64, f64)>,
+    pub mapping: Option<Vec<(f64, f64)>>,
+}
 
 /// The `.ssd` files at the top of an unpacked .ssp, without the
 /// extension, SystemStructure first.
@@ -123,6 +133,8 @@ pub struct System {
     order: Vec<usize>,
     /// The system's own parameter bindings, applied before initialization.
     pub bindings: Vec<Binding>,
+    /// The (source, target) entries of each mapped connection.
+    mappings: Vec<Vec<(f64, f64)>>,
     pub defaults: Defaults,
     /// Whether a NaN or infinite output may go on into inputs and results.
     pub allow_nonfinite: std::cell::Cell<bool>,
@@ -327,6 +339,7 @@ impl System {
             plans_into: vec![],
             order: vec![],
             bindings: vec![],
+            mappings: vec![],
             defaults: Defaults { start: spec.start_time, stop: spec.stop_time, step: spec.step, scheme: spec.scheme },
             allow_nonfinite: false.into(),
             clock,
@@ -360,15 +373,41 @@ impl System {
                     )));
                 }
             }
-            let link = Link {
-                from,
-                from_vr: out.value_reference,
-                from_kind: out.kind(),
-                to,
-                to_vr: inp.value_reference,
-                to_kind: inp.kind(),
-                linear: conn.linear,
+            let mapping = match &conn.mapping {
+                None => None,
+                Some(m) => {
+                    let (wanted, name) = match m {
+                        crate::spec::Mapping::Boolean(_) => (Kind::Boolean, "BooleanMappingTransformation"),
+                        crate::spec::Mapping::Integer(_) => (Kind::Integer, "IntegerMappingTransformation"),
+                    };
+                    if out.kind() != wanted || inp.kind() != wanted {
+                        return Err(Error::new(format!(
+                            "{text}: a {name} maps {} values, but the output is {} and the input {}",
+                            wanted.as_str(),
+                            out.kind().as_str(),
+                            inp.kind().as_str()
+                        )));
+                    }
+                    Some(m.entries())
+                }
             };
+            let units = if conn.suppress_unit_conversion || out.kind() != Kind::Real {
+                None
+            } else {
+                system.unit_conversion(from, out, to, inp).map_err(|e| Error::new(format!("{text}: {e}")))?
+            };
+            let linear = match (units, conn.linear) {
+                (None, linear) => linear,
+                // SSP: the units are converted before the LinearTransformation.
+                (Some((a, b)), None) => Some((a, b)),
+                (Some((a, b)), Some((factor, offset))) => Some((factor * a, factor * b + offset)),
+            };
+            let (from_vr, from_kind, to_vr, to_kind) = (out.value_reference, out.kind(), inp.value_reference, inp.kind());
+            let mapping = mapping.map(|entries| {
+                system.mappings.push(entries);
+                system.mappings.len() - 1
+            });
+            let link = Link { from, from_vr, from_kind, to, to_vr, to_kind, linear, mapping };
             if system.links.iter().any(|l| l.to == to && l.to_vr == link.to_vr) {
                 return Err(Error::new(format!("{text}: {ee}.{ec} is already fed by another connection")));
             }
@@ -460,7 +499,15 @@ impl System {
             let v = c.instance.fmu.description.with_causality(causality).find(|v| v.value_reference == vr);
             format!("{}.{}", c.name, v.map_or("?", |v| v.name.as_str()))
         };
-        self.links.iter().map(|l| (name(l.from, l.from_vr, "output"), name(l.to, l.to_vr, "input"), l.linear)).collect()
+        self.links
+            .iter()
+            .map(|l| ConnectionView {
+                from: name(l.from, l.from_vr, "output"),
+                to: name(l.to, l.to_vr, "input"),
+                linear: l.linear,
+                mapping: l.mapping.map(|m| self.mappings[m].clone()),
+            })
+            .collect()
     }
 
     /// Inputs that no connection feeds, as "component.variable".
@@ -502,7 +549,7 @@ impl System {
     fn propagate_measured(&self) -> Result<f64, CallError> {
         let mut values = Vec::with_capacity(self.links.len());
         for l in &self.links {
-            values.push(transformed(l.linear, self.components[l.from].instance.get_number(l.from_vr, l.from_kind)?));
+            values.push(self.delivered(l, self.components[l.from].instance.get_number(l.from_vr, l.from_kind)?));
         }
         let mut change: f64 = 0.0;
         for (l, value) in self.links.iter().zip(values) {
@@ -543,7 +590,7 @@ impl System {
             self.components[*component].instance.set_real(vrs, input)?;
         }
         for (l, value) in others.iter().zip(other_values.iter()) {
-            self.components[l.to].instance.set_number(l.to_vr, l.to_kind, *value)?;
+            self.components[l.to].instance.set_number(l.to_vr, l.to_kind, self.delivered(l, *value))?;
         }
         Ok(())
     }
@@ -559,6 +606,41 @@ impl System {
             function: "fmi2GetReal",
             status: fmi2_sys::Status::Ok.raw(),
             message: Some(format!("{value} for output {name}; --allow-nonfinite lets a run go on with such values")),
+        }
+    }
+
+    /// What link `l` delivers for an output `value`: mapped, or transformed.
+    fn delivered(&self, l: &Link, value: f64) -> f64 {
+        match l.mapping {
+            Some(m) => self.mappings[m].iter().find(|(source, _)| *source == value).map_or(value, |&(_, target)| target),
+            None => transformed(l.linear, value),
+        }
+    }
+
+    /// The (factor, offset) that converts `out`'s unit into `inp`'s: none
+    /// when they are the same or either has none (SSP lets unitless Reals
+    /// connect); an error when the units differ and their SI definitions
+    /// are missing or measure different quantities.
+    fn unit_conversion(
+        &self,
+        from: usize,
+        out: &ScalarVariable,
+        to: usize,
+        inp: &ScalarVariable,
+    ) -> Result<Option<(f64, f64)>, String> {
+        let (Some(a), Some(b)) = (out.unit(), inp.unit()) else { return Ok(None) };
+        if a == b {
+            return Ok(None);
+        }
+        let hint = "set suppressUnitConversion=\"true\" on the connection to pass the value as it is";
+        let (from_md, to_md) = (&self.components[from].instance.fmu.description, &self.components[to].instance.fmu.description);
+        let (Some(ua), Some(ub)) = (from_md.base_unit(a), to_md.base_unit(b)) else {
+            return Err(format!("the units {a} and {b} differ, and their FMUs give no BaseUnit to convert between them; {hint}"));
+        };
+        match ua.conversion_to(&ub) {
+            Some((factor, offset)) if factor == 1.0 && offset == 0.0 => Ok(None),
+            Some(conversion) => Ok(Some(conversion)),
+            None => Err(format!("the units {a} and {b} measure different quantities; {hint}")),
         }
     }
 

@@ -1,0 +1,119 @@
+"""SSP 1.0 connection transformations in the bundled master, on a hand-written
+SSD of a third-party-style C FMU (tests/c/switch_fmu.c): Boolean and
+Integer mappings, unit conversion between the FMUs' units, and the
+refusals for what does not fit."""
+
+import subprocess
+import zipfile
+
+import numpy as np
+
+from conftest import REPO
+from test_master import SSD_HEAD, master, read_csv
+
+SWITCH_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="switch" guid="{switch}">
+  <CoSimulation modelIdentifier="switch" canHandleVariableCommunicationStepSize="true"/>
+  <UnitDefinitions>
+    <Unit name="bar"><BaseUnit kg="1" m="-1" s="-2" factor="100000"/></Unit>
+    <Unit name="Pa"><BaseUnit kg="1" m="-1" s="-2"/></Unit>
+    <Unit name="degC"><BaseUnit K="1" offset="273.15"/></Unit>
+    <Unit name="K"><BaseUnit K="1"/></Unit>
+  </UnitDefinitions>
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="count" valueReference="1" causality="output" variability="discrete"><Integer/></ScalarVariable>
+    <ScalarVariable name="odd" valueReference="2" causality="output" variability="discrete"><Boolean/></ScalarVariable>
+    <ScalarVariable name="k" valueReference="3" causality="input" variability="discrete"><Integer start="0"/></ScalarVariable>
+    <ScalarVariable name="flag" valueReference="4" causality="input" variability="discrete"><Boolean start="false"/></ScalarVariable>
+    <ScalarVariable name="echo" valueReference="5" causality="output" variability="continuous"><Real/></ScalarVariable>
+    <ScalarVariable name="x" valueReference="6" causality="output" variability="continuous"><Real unit="{x_unit}"/></ScalarVariable>
+    <ScalarVariable name="p" valueReference="7" causality="input" variability="continuous"><Real unit="{p_unit}" start="0"/></ScalarVariable>
+    <ScalarVariable name="p_seen" valueReference="8" causality="output" variability="continuous"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1"/><Unknown index="2"/><Unknown index="5"/><Unknown index="6"/><Unknown index="8"/></Outputs></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def switch_fmu(tmp_path, x_unit="bar", p_unit="Pa"):
+    so = tmp_path / "switch.so"
+    if not so.exists():
+        subprocess.run(["cc", "-shared", "-fPIC", "-O1", "-o", str(so), str(REPO / "tests" / "c" / "switch_fmu.c")],
+                       check=True)
+    path = tmp_path / "switch.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", SWITCH_MD.replace("{x_unit}", x_unit).replace("{p_unit}", p_unit))
+        z.writestr("binaries/linux64/switch.so", so.read_bytes())
+    return path
+
+
+def system(tmp_path, connections, **units):
+    switch_fmu(tmp_path, **units)
+    head = SSD_HEAD.replace("counter.fmu", "switch.fmu").replace(
+        '<ssd:ParameterBindings><ssd:ParameterBinding source="first.ssv"/></ssd:ParameterBindings>', "")
+    path = tmp_path / "switches.ssd"
+    path.write_text(head + "    <ssd:Connections>\n" + connections + "\n    </ssd:Connections>\n  </ssd:System>\n"
+                    "</ssd:SystemStructureDescription>\n")
+    return path
+
+
+def connection(start, end, inner="", extra=""):
+    return (f'<ssd:Connection startElement="first" startConnector="{start}" endElement="second" '
+            f'endConnector="{end}"{extra}>{inner}</ssd:Connection>')
+
+
+MAPPED = (connection("count", "k", '<ssc:IntegerMappingTransformation><ssc:MapEntry source="0" target="5"/>'
+                                   '<ssc:MapEntry source="1" target="7"/></ssc:IntegerMappingTransformation>')
+          + connection("odd", "flag", '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
+                                      '<ssc:MapEntry source="false" target="true"/></ssc:BooleanMappingTransformation>')
+          + connection("x", "p"))
+
+
+def test_integer_and_boolean_mappings_and_unit_conversion_reach_the_inputs(tmp_path):
+    ssd = system(tmp_path, MAPPED)
+    out = tmp_path / "mapped.csv"
+    master("run", ssd, "--step", 0.1, "--stop-time", 1, "--gauss-seidel", "--output", out)
+    r = read_csv(out)
+    steps = np.round(r["time"] / 0.1).astype(int)
+    # Gauss-Seidel: second reads first's outputs of the same point.
+    count, odd = steps % 3, steps % 2
+    k = np.where(count == 0, 5, np.where(count == 1, 7, count))          # 2 is not mapped: it passes
+    flag = 1 - odd                                                       # true <-> false
+    np.testing.assert_array_equal(r["second.echo"][1:], (k + 10 * flag)[1:])
+    np.testing.assert_allclose(r["second.p_seen"][1:], 1e5 * steps[1:], rtol=1e-15)  # bar -> Pa
+    shown = master("inspect", ssd).stdout
+    assert "first.count -> second.k (mapped: 0 to 5, 1 to 7; others pass)" in shown, shown
+    assert "first.x -> second.p (times 100000, plus 0)" in shown, shown
+
+
+def test_an_offset_unit_converts_and_suppress_passes_the_value_as_it_is(tmp_path):
+    ssd = system(tmp_path, connection("x", "p"), x_unit="degC", p_unit="K")
+    out = tmp_path / "t.csv"
+    master("run", ssd, "--step", 0.1, "--stop-time", 0.5, "--gauss-seidel", "--output", out)
+    r = read_csv(out)
+    np.testing.assert_allclose(r["second.p_seen"][1:], np.round(r["time"][1:] / 0.1) + 273.15, rtol=1e-15)
+    ssd = system(tmp_path, connection("x", "p", extra=' suppressUnitConversion="true"'), x_unit="degC", p_unit="K")
+    master("run", ssd, "--step", 0.1, "--stop-time", 0.5, "--gauss-seidel", "--output", out)
+    np.testing.assert_allclose(read_csv(out)["second.p_seen"][1:], np.round(read_csv(out)["time"][1:] / 0.1))
+
+
+def test_connections_that_do_not_fit_are_refused_with_the_reason(tmp_path):
+    cases = [
+        (connection("x", "p"), {"x_unit": "bar", "p_unit": "K"}, "the units bar and K measure different quantities"),
+        (connection("x", "p"), {"x_unit": "psi", "p_unit": "Pa"}, "give no BaseUnit"),
+        (connection("count", "k", '<ssc:BooleanMappingTransformation/>'), {},
+         "a BooleanMappingTransformation maps Boolean values, but the output is Integer and the input Integer"),
+        (connection("count", "k", '<ssc:IntegerMappingTransformation><ssc:MapEntry source="1" target="2"/>'
+                                  '<ssc:MapEntry source="1" target="3"/></ssc:IntegerMappingTransformation>'), {},
+         "the source 1 is mapped twice"),
+        (connection("count", "k", '<ssc:IntegerMappingTransformation><ssc:MapEntry source="1.5" target="2"/>'
+                                  '</ssc:IntegerMappingTransformation>'), {}, 'MapEntry source "1.5" is not an Integer'),
+        (connection("odd", "flag", '<ssc:BooleanMappingTransformation><ssc:MapEntry source="yes" target="true"/>'
+                                   '</ssc:BooleanMappingTransformation>'), {}, 'MapEntry source "yes" is not true or false'),
+        (connection("x", "p", extra=' suppressUnitConversion="maybe"'), {}, 'suppressUnitConversion "maybe"'),
+    ]
+    for text, units, words in cases:
+        ssd = system(tmp_path, text, **units)
+        result = master("run", ssd, "--step", 0.1, "--output", tmp_path / "x.csv", check=False)
+        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
