@@ -3,6 +3,7 @@ SSD of a third-party-style C FMU (tests/c/switch_fmu.c): Boolean and
 Integer mappings, unit conversion between the FMUs' units, and the
 refusals for what does not fit."""
 
+import shutil
 import subprocess
 import zipfile
 
@@ -116,4 +117,69 @@ def test_connections_that_do_not_fit_are_refused_with_the_reason(tmp_path):
     for text, units, words in cases:
         ssd = system(tmp_path, text, **units)
         result = master("run", ssd, "--step", 0.1, "--output", tmp_path / "x.csv", check=False)
+        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+
+
+GAIN_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping" version="1.0" name="mapped">
+  <ssd:System name="mapped">
+    <ssd:Elements>
+      <ssd:Component name="amp" source="gain.fmu">
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding source="values.ssv">
+            {mapping}
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+</ssd:SystemStructureDescription>
+"""
+
+VALUES = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="v">
+  <ssv:Parameters>
+    <ssv:Parameter name="amplification"><ssv:Real value="1.5"/></ssv:Parameter>
+    <ssv:Parameter name="k"><ssv:Real value="100"/></ssv:Parameter>
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"""
+
+ENTRIES = """<ssm:MappingEntry source="amplification" target="k">
+  <ssc:LinearTransformation factor="2" offset="0.25"/>
+</ssm:MappingEntry>"""
+
+
+def gain_system(tmp_path, mapping):
+    shutil.copy(REPO / "target" / "test-fmus" / "gain.fmu", tmp_path / "gain.fmu")
+    (tmp_path / "values.ssv").write_text(VALUES)
+    path = tmp_path / "mapped.ssd"
+    path.write_text(GAIN_SSD.replace("{mapping}", mapping))
+    return path
+
+
+def test_a_parameter_mapping_renames_and_transforms_and_drops_what_it_does_not_map(tmp_path):
+    inline = f"<ssd:ParameterMapping><ssm:ParameterMapping version=\"1.0\">{ENTRIES}</ssm:ParameterMapping></ssd:ParameterMapping>"
+    (tmp_path / "m.ssm").write_text('<?xml version="1.0" encoding="UTF-8"?>\n<ssm:ParameterMapping '
+                                    'xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping" '
+                                    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0">'
+                                    f"{ENTRIES}</ssm:ParameterMapping>\n")
+    for mapping in [inline, '<ssd:ParameterMapping source="m.ssm"/>']:
+        ssd = gain_system(tmp_path, mapping)
+        out = tmp_path / "g.csv"
+        master("run", ssd, "--stop-time", 0.05, "--output", out)
+        # k = 2 * 1.5 + 0.25 from "amplification"; the .ssv's own k = 100 is not mapped, so not applied.
+        np.testing.assert_allclose(read_csv(out)["amp.y"], 3.25 * 1.0)
+        assert "amp" in master("inspect", ssd).stdout
+    for entries, words in [
+        ('<ssm:MappingEntry source="gain" target="k"/>', 'no parameter "gain"; it has amplification, k'),
+        ('<ssm:MappingEntry source="amplification" target="k"/><ssm:MappingEntry source="k" target="k"/>',
+         "another entry already maps to k"),
+        ('<ssm:MappingEntry source="amplification" target="k"><ssc:IntegerMappingTransformation/></ssm:MappingEntry>',
+         "one transformation that fits a Real parameter"),
+    ]:
+        ssd = gain_system(tmp_path, inline.replace(ENTRIES, entries))
+        result = master("run", ssd, "--stop-time", 0.05, "--output", tmp_path / "x.csv", check=False)
         assert result.returncode == 1 and words in result.stderr, (words, result.stderr)

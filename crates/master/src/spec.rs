@@ -125,6 +125,8 @@ const READ: &[&str] = &[
     "BooleanMappingTransformation",
     "IntegerMappingTransformation",
     "MapEntry",
+    "ParameterMapping",
+    "MappingEntry",
     "DefaultExperiment",
     "Real",
     "Integer",
@@ -187,14 +189,20 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                 }
                 let parent = stack.last().map(String::as_str).unwrap_or("");
                 if skipping.is_none() && [SSD, SSC, SSV, SSM].contains(&namespace.as_str()) {
-                    if namespace == SSM || local == "ParameterMapping" {
-                        return Err(Error::new(format!("{}: parameter mappings (.ssm) are not supported", at())));
+                    let mapping_place = matches!(
+                        (local.as_str(), parent),
+                        ("ParameterMapping", "ParameterBinding" | "ParameterMapping" | "") | ("MappingEntry", "ParameterMapping")
+                    );
+                    if (namespace == SSM || local == "ParameterMapping") && !mapping_place {
+                        return Err(Error::new(format!("{}: <{local}> does not belong here", at())));
                     }
                     if local.starts_with("SignalDictionar") {
                         return Err(Error::new(format!("{}: signal dictionaries are not supported", at())));
                     }
                     let supported = ["LinearTransformation", "BooleanMappingTransformation", "IntegerMappingTransformation"];
-                    if local.ends_with("Transformation") && !(supported.contains(&local.as_str()) && parent == "Connection") {
+                    if local.ends_with("Transformation")
+                        && !(supported.contains(&local.as_str()) && matches!(parent, "Connection" | "MappingEntry"))
+                    {
                         return Err(Error::new(format!("{}: connection transformations ({local}) are not supported", at())));
                     }
                     if local == "System" && parent == "Elements" {
@@ -294,6 +302,39 @@ struct SsdBinding {
     prefix: String,
     #[serde(rename = "ParameterValues")]
     values: Option<SsdValues>,
+    #[serde(rename = "ParameterMapping")]
+    mapping: Option<SsdParameterMapping>,
+}
+
+/// An ssd:ParameterMapping: an .ssm file, or an ssm:ParameterMapping inline.
+#[derive(Deserialize)]
+struct SsdParameterMapping {
+    #[serde(rename = "@source")]
+    source: Option<String>,
+    #[serde(rename = "@type")]
+    kind: Option<String>,
+    #[serde(rename = "ParameterMapping")]
+    inline: Option<SsmMapping>,
+}
+
+#[derive(Deserialize)]
+struct SsmMapping {
+    #[serde(rename = "MappingEntry", default)]
+    entries: Vec<SsmEntry>,
+}
+
+#[derive(Deserialize)]
+struct SsmEntry {
+    #[serde(rename = "@source")]
+    source: Option<String>,
+    #[serde(rename = "@target")]
+    target: Option<String>,
+    #[serde(rename = "LinearTransformation")]
+    linear: Option<SsdLinear>,
+    #[serde(rename = "BooleanMappingTransformation")]
+    boolean_mapping: Option<SsdMapping>,
+    #[serde(rename = "IntegerMappingTransformation")]
+    integer_mapping: Option<SsdMapping>,
 }
 
 #[derive(Deserialize)]
@@ -498,6 +539,7 @@ fn read_bindings(
 ) -> Result<Vec<ParameterSpec>, Error> {
     let mut bound = Vec::new();
     for b in bindings.map(|b| b.bindings).unwrap_or_default() {
+        let first = bound.len();
         if let Some(t) = b.kind.filter(|t| t != "application/x-ssp-parameter-set") {
             return Err(Error::new(format!("{what}: {owner}: parameter binding of type {t} is not supported")));
         }
@@ -519,8 +561,102 @@ fn read_bindings(
             }
             (None, None) => return Err(Error::new(format!("{what}: {owner}: a binding has no values"))),
         }
+        if let Some(m) = b.mapping {
+            let mapped = read_mapping(m, base, what, owner, files)?;
+            let from = bound.split_off(first);
+            bound.extend(apply_mapping(&mapped, from, &format!("{what}: {owner}: the parameter mapping"))?);
+        }
     }
     Ok(bound)
+}
+
+/// A binding's parameter mapping, from its .ssm file or inline.
+fn read_mapping(
+    m: SsdParameterMapping,
+    base: &Path,
+    what: &str,
+    owner: &str,
+    files: &mut Vec<PathBuf>,
+) -> Result<SsmMapping, Error> {
+    if let Some(t) = m.kind.filter(|t| t != "application/x-ssp-parameter-mapping") {
+        return Err(Error::new(format!("{what}: {owner}: a parameter mapping of type {t} is not supported")));
+    }
+    match (m.source, m.inline) {
+        (Some(file), None) => {
+            let origin = format!("{what}: {file}");
+            let path = inside(base, &file, &format!("{what}: {owner} parameter mapping"))?;
+            if !files.contains(&PathBuf::from(&file)) {
+                files.push(PathBuf::from(&file));
+            }
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| Error::new(format!("{what}: cannot read parameter mapping {file}: {e}")))?;
+            check_structure(&text, &origin, "ParameterMapping")?;
+            deserialize(&text, &origin)
+        }
+        (None, Some(inline)) => Ok(inline),
+        (Some(_), Some(_)) => {
+            Err(Error::new(format!("{what}: {owner}: a parameter mapping has both a source and inline entries")))
+        }
+        (None, None) => Err(Error::new(format!("{what}: {owner}: a parameter mapping has neither a source nor entries"))),
+    }
+}
+
+/// SSP §7: only mapped parameters apply, each under its target name (a
+/// source may feed several), after its transformation; two sources may
+/// not map to one target.
+fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Result<Vec<ParameterSpec>, Error> {
+    let mut out: Vec<ParameterSpec> = Vec::new();
+    for e in &mapping.entries {
+        let (Some(source), Some(target)) = (e.source.as_deref(), e.target.as_deref()) else {
+            return Err(Error::new(format!("{at}: a MappingEntry needs a source and a target")));
+        };
+        let entry = format!("{at}: entry {source} -> {target}");
+        let p = from.iter().rev().find(|p| p.name == source).ok_or_else(|| {
+            let names: Vec<&str> = from.iter().map(|p| p.name.as_str()).collect();
+            Error::new(format!("{entry}: the binding has no parameter \"{source}\"; it has {}", names.join(", ")))
+        })?;
+        if out.iter().any(|o| o.name == target) {
+            return Err(Error::new(format!("{entry}: another entry already maps to {target}")));
+        }
+        let number = |text: &str| text.trim().parse::<f64>().ok();
+        let text = match (&e.linear, &e.boolean_mapping, &e.integer_mapping) {
+            (None, None, None) => p.text.clone(),
+            (Some(l), None, None) if p.kind == Kind::Real => {
+                let factor = self::number(l.factor.as_deref(), &format!("{entry}: factor"))?.unwrap_or(1.0);
+                let offset = self::number(l.offset.as_deref(), &format!("{entry}: offset"))?.unwrap_or(0.0);
+                let value = number(&p.text).ok_or_else(|| Error::new(format!("{entry}: \"{}\" is not a number", p.text)))?;
+                (factor * value + offset).to_string()
+            }
+            (None, Some(m), None) if p.kind == Kind::Boolean => {
+                let parse = |t: &str| match t {
+                    "true" | "1" => Some(true),
+                    "false" | "0" => Some(false),
+                    _ => None,
+                };
+                let entries = m.entries(&entry, parse, "true or false")?;
+                let value =
+                    parse(p.text.trim()).ok_or_else(|| Error::new(format!("{entry}: \"{}\" is not a Boolean", p.text)))?;
+                entries.iter().find(|(s, _)| *s == value).map_or(value, |(_, t)| *t).to_string()
+            }
+            (None, None, Some(m)) if p.kind == Kind::Integer => {
+                let parse = |t: &str| t.parse::<i32>().ok();
+                let entries = m.entries(&entry, parse, "an Integer")?;
+                let value =
+                    parse(p.text.trim()).ok_or_else(|| Error::new(format!("{entry}: \"{}\" is not an Integer", p.text)))?;
+                entries.iter().find(|(s, _)| *s == value).map_or(value, |(_, t)| *t).to_string()
+            }
+            _ => {
+                return Err(Error::new(format!("{entry}: one transformation that fits a {} parameter, at most", p.kind.as_str())))
+            }
+        };
+        out.push(ParameterSpec {
+            name: target.to_string(),
+            kind: p.kind,
+            text,
+            origin: format!("{} (mapped from {source})", p.origin),
+        });
+    }
+    Ok(out)
 }
 
 impl SystemSpec {
