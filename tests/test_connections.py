@@ -1,15 +1,16 @@
-"""SSP 1.0 connection transformations in the bundled master, on a hand-written
-SSD of a third-party-style C FMU (tests/c/switch_fmu.c): Boolean and
-Integer mappings, unit conversion between the FMUs' units, and the
-refusals for what does not fit."""
+"""SSP 1.0 transformations in the bundled master, on hand-written SSDs:
+Boolean and Integer mappings and unit conversion on connections (of a
+third-party-style C FMU, tests/c/switch_fmu.c), parameter mappings (.ssm)
+and parameter values in other units, and the refusals for what does not fit."""
 
+import json
 import shutil
 import subprocess
 import zipfile
 
 import numpy as np
 
-from conftest import REPO
+from conftest import REPO, fmu_path
 from test_master import SSD_HEAD, master, read_csv
 
 SWITCH_MD = """<?xml version="1.0" encoding="UTF-8"?>
@@ -182,4 +183,30 @@ def test_a_parameter_mapping_renames_and_transforms_and_drops_what_it_does_not_m
     ]:
         ssd = gain_system(tmp_path, inline.replace(ENTRIES, entries))
         result = master("run", ssd, "--stop-time", 0.05, "--output", tmp_path / "x.csv", check=False)
+        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+
+
+def test_a_parameter_value_in_another_unit_is_converted_or_refused(tmp_path):
+    shutil.copy(fmu_path("valve"), tmp_path / "valve.fmu")
+    ssd = tmp_path / "v.ssd"
+    ssd.write_text(GAIN_SSD.replace('name="amp" source="gain.fmu"', 'name="v" source="valve.fmu"').replace("{mapping}", ""))
+
+    def bound(value, unit, units):
+        (tmp_path / "values.ssv").write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="v">
+  <ssv:Parameters><ssv:Parameter name="p_supply"><ssv:Real value="{value}" unit="{unit}"/></ssv:Parameter></ssv:Parameters>
+  <ssc:Units>{units}</ssc:Units>
+</ssv:ParameterSet>
+""")
+        return master("inspect", ssd, "--json", check=False)
+
+    bar = '<ssc:Unit name="bar"><ssc:BaseUnit kg="1" m="-1" s="-2" factor="100000"/></ssc:Unit>'
+    result = bound(6.5, "bar", bar)
+    assert result.returncode == 0, result.stderr
+    (valve,) = json.loads(result.stdout)["components"]
+    assert [v["bound"] for v in valve["variables"] if v["name"] == "p_supply"] == ["650000"]
+    for unit, units, words in [("bar", "", "no BaseUnit defines both units"),
+                               ("m", '<ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>', "m and Pa measure different quantities")]:
+        result = bound(6.5, unit, units)
         assert result.returncode == 1 and words in result.stderr, (words, result.stderr)

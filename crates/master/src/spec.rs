@@ -45,6 +45,9 @@ pub struct ParameterSpec {
     pub text: String,
     /// Where it was bound, for error messages.
     pub origin: String,
+    /// A Real's `unit`, and its definition in the parameter set's Units;
+    /// the value is converted to the variable's unit when bound.
+    pub unit: Option<(String, Option<crate::fmu::BaseUnit>)>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -329,6 +332,8 @@ struct SsmEntry {
     source: Option<String>,
     #[serde(rename = "@target")]
     target: Option<String>,
+    #[serde(rename = "@suppressUnitConversion")]
+    suppress_unit_conversion: Option<String>,
     #[serde(rename = "LinearTransformation")]
     linear: Option<SsdLinear>,
     #[serde(rename = "BooleanMappingTransformation")]
@@ -347,6 +352,14 @@ struct SsdValues {
 struct ParameterSet {
     #[serde(rename = "Parameters")]
     parameters: Option<Parameters>,
+    #[serde(rename = "Units")]
+    units: Option<SsvUnits>,
+}
+
+#[derive(Deserialize)]
+struct SsvUnits {
+    #[serde(rename = "Unit", default)]
+    units: Vec<crate::fmu::UnitDefinition>,
 }
 
 #[derive(Deserialize)]
@@ -377,6 +390,8 @@ struct Parameter {
 struct ValueAttribute {
     #[serde(rename = "@value")]
     value: Option<String>,
+    #[serde(rename = "@unit")]
+    unit: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -504,6 +519,7 @@ fn number(text: Option<&str>, what: &str) -> Result<Option<f64>, Error> {
 
 fn parameters(set: ParameterSet, prefix: &str, origin: &str) -> Result<Vec<ParameterSpec>, Error> {
     let mut out = Vec::new();
+    let units = set.units.map(|u| u.units).unwrap_or_default();
     for p in set.parameters.map(|p| p.parameters).unwrap_or_default() {
         let typed = [(Kind::Real, p.real), (Kind::Integer, p.integer), (Kind::Boolean, p.boolean), (Kind::String, p.string)];
         if p.enumeration.is_some() || p.binary.is_some() {
@@ -519,7 +535,11 @@ fn parameters(set: ParameterSet, prefix: &str, origin: &str) -> Result<Vec<Param
         }
         let text =
             value.value.ok_or_else(|| Error::new(format!("{origin}: parameter \"{}\" lacks its value attribute", p.name)))?;
-        out.push(ParameterSpec { name: format!("{prefix}{}", p.name), kind, text, origin: origin.to_string() });
+        let unit = value.unit.filter(|_| kind == Kind::Real).map(|u| {
+            let base = units.iter().find(|d| d.name == u).and_then(|d| d.base);
+            (u, base)
+        });
+        out.push(ParameterSpec { name: format!("{prefix}{}", p.name), kind, text, origin: origin.to_string(), unit });
     }
     Ok(out)
 }
@@ -649,11 +669,13 @@ fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Re
                 return Err(Error::new(format!("{entry}: one transformation that fits a {} parameter, at most", p.kind.as_str())))
             }
         };
+        let suppress = matches!(e.suppress_unit_conversion.as_deref().map(str::trim), Some("true" | "1"));
         out.push(ParameterSpec {
             name: target.to_string(),
             kind: p.kind,
             text,
             origin: format!("{} (mapped from {source})", p.origin),
+            unit: if suppress { None } else { p.unit.clone() },
         });
     }
     Ok(out)

@@ -433,8 +433,9 @@ impl System {
                         declared.as_str()
                     )));
                 }
+                let text = system.in_variable_unit(k, p).map_err(|e| Error::new(format!("{}: {e}", p.origin)))?;
                 let binding = system
-                    .binding(&format!("{}.{}", c.name, p.name), &p.text)
+                    .binding(&format!("{}.{}", c.name, p.name), &text)
                     .map_err(|e| Error::new(format!("{}: {e}", p.origin)))?;
                 system.bindings.push(binding);
             }
@@ -607,6 +608,28 @@ impl System {
             status: fmi2_sys::Status::Ok.raw(),
             message: Some(format!("{value} for output {name}; --allow-nonfinite lets a run go on with such values")),
         }
+    }
+
+    /// A bound Real's text in its variable's unit: converted from the unit
+    /// the parameter set gives (defined there or by the FMU), unchanged when
+    /// it gives none or the variable has none.
+    fn in_variable_unit(&self, k: usize, p: &crate::spec::ParameterSpec) -> Result<String, String> {
+        let Some((unit, defined)) = &p.unit else { return Ok(p.text.clone()) };
+        let md = &self.components[k].instance.fmu.description;
+        let Some(target) = md.variable(&p.name).and_then(|v| v.unit()) else { return Ok(p.text.clone()) };
+        if target == unit {
+            return Ok(p.text.clone());
+        }
+        let from = defined.or_else(|| md.base_unit(unit));
+        let to = md.base_unit(target);
+        let at = format!("parameter {} = {} {unit}", p.name, p.text);
+        let (Some(from), Some(to)) = (from, to) else {
+            return Err(format!("{at}: the variable is in {target} and no BaseUnit defines both units to convert"));
+        };
+        let (factor, offset) =
+            from.conversion_to(&to).ok_or_else(|| format!("{at}: {unit} and {target} measure different quantities"))?;
+        let value: f64 = p.text.trim().parse().map_err(|_| format!("{at}: \"{}\" is not a number", p.text))?;
+        Ok((factor * value + offset).to_string())
     }
 
     /// What link `l` delivers for an output `value`: mapped, or transformed.
