@@ -210,3 +210,68 @@ def test_a_parameter_value_in_another_unit_is_converted_or_refused(tmp_path):
                                ("m", '<ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>', "m and Pa measure different quantities")]:
         result = bound(6.5, unit, units)
         assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+
+
+CONNECTED_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="outer">
+  <ssd:System name="outer">
+    <ssd:Connectors>
+      <ssd:Connector name="reference" kind="input"><ssc:Real/></ssd:Connector>
+      <ssd:Connector name="gain" kind="parameter"><ssc:Real/></ssd:Connector>
+      <ssd:Connector name="result" kind="output"><ssc:Real/></ssd:Connector>
+    </ssd:Connectors>
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
+        <ssv:Parameter name="gain"><ssv:Real value="4"/></ssv:Parameter>
+      </ssv:Parameters></ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="a" source="gain.fmu"/>
+      <ssd:Component name="b" source="gain.fmu"/>
+    </ssd:Elements>
+    <ssd:Connections>
+      {connections}
+    </ssd:Connections>
+  </ssd:System>
+</ssd:SystemStructureDescription>
+"""
+
+SYSTEM_CONNECTIONS = """<ssd:Connection startConnector="reference" endElement="a" endConnector="r"/>
+      <ssd:Connection startConnector="reference" endElement="b" endConnector="r"/>
+      <ssd:Connection startConnector="gain" endElement="a" endConnector="k"/>
+      <ssd:Connection startElement="b" startConnector="y" endConnector="result"/>"""
+
+
+def connected_system(tmp_path, connections=SYSTEM_CONNECTIONS):
+    shutil.copy(REPO / "target" / "test-fmus" / "gain.fmu", tmp_path / "gain.fmu")
+    path = tmp_path / "outer.ssd"
+    path.write_text(CONNECTED_SSD.replace("{connections}", connections))
+    return path
+
+
+def test_system_connectors_feed_inputs_bind_parameters_and_give_outputs(tmp_path):
+    ssd = connected_system(tmp_path)
+    inputs = tmp_path / "in.csv"
+    inputs.write_text("time,reference\n0,2.5\n1,2.5\n")
+    out = tmp_path / "o.csv"
+    master("run", ssd, "--input", inputs, "--stop-time", 0.05, "--step", 0.01, "--output", out)
+    r = read_csv(out)
+    np.testing.assert_allclose(r["a.y"], 4 * 2.5)        # the system's gain reached a.k
+    np.testing.assert_allclose(r["b.y"], 2 * 2.5)        # b keeps its own k = 2
+    np.testing.assert_array_equal(r["result"], r["b.y"])
+    shown = master("inspect", ssd).stdout
+    assert "reference -> a.r" in shown and "b.y -> result" in shown and "a.k" in shown, shown
+    assert "unconnected inputs: reference, a.u, b.u" in shown, shown
+    packed = master("pack", ssd, "--out", tmp_path / "p.fmu", check=False)
+    assert packed.returncode == 1 and "a packed system has no connectors of its own" in packed.stderr, packed.stderr
+    for connections, words in [
+        ('<ssd:Connection startConnector="nothing" endElement="a" endConnector="r"/>', "the system has no connector nothing"),
+        ('<ssd:Connection startConnector="result" endElement="a" endConnector="r"/>', "starts at the system's output result"),
+        ('<ssd:Connection startConnector="gain" endElement="a" endConnector="r"/>', "cannot feed a.r (causality input)"),
+        ('<ssd:Connection startConnector="reference" endConnector="result"/>', "joins two system connectors"),
+        ('<ssd:Connection startConnector="reference" endElement="a" endConnector="r"/>', "the system's parameter gain is connected to nothing"),
+    ]:
+        result = master("run", connected_system(tmp_path, connections), check=False)
+        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)

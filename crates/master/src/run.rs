@@ -92,9 +92,15 @@ impl Run {
                     .iter()
                     .enumerate()
                     .map(|(column, name)| {
-                        system.free_input(name).map(|p| (p, column)).map_err(|e| Error::new(format!("--input column: {e}")))
+                        system
+                            .free_input(name)
+                            .map_err(|e| Error::new(format!("--input column: {e}")))
+                            .map(|ports| ports.into_iter().map(move |p| (p, column)))
                     })
-                    .collect::<Result<Vec<_>, _>>()?;
+                    .collect::<Result<Vec<_>, _>>()?
+                    .into_iter()
+                    .flatten()
+                    .collect();
                 Some(BoundInputs { table, ports })
             }
         };

@@ -91,7 +91,13 @@ impl Mapping {
 pub struct SystemSpec {
     pub name: String,
     pub components: Vec<ComponentSpec>,
+    /// A connection's element is "" at a system connector.
     pub connections: Vec<ConnectionSpec>,
+    /// The system's own connectors: (name, kind), kind input, output or parameter.
+    pub connectors: Vec<(String, String)>,
+    /// The system's bindings of its parameter connectors, applied to the
+    /// component parameters they connect to.
+    pub connector_bindings: Vec<ParameterSpec>,
     pub start_time: Option<f64>,
     pub stop_time: Option<f64>,
     pub step: Option<f64>,
@@ -211,9 +217,6 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     if local == "System" && parent == "Elements" {
                         return Err(Error::new(format!("{}: nested systems are not supported", at())));
                     }
-                    if local == "Connectors" && parent == "System" {
-                        return Err(Error::new(format!("{}: system-level connectors are not supported", at())));
-                    }
                     if IGNORED.contains(&local.as_str()) {
                         if !empty {
                             skipping = Some(stack.len());
@@ -261,12 +264,28 @@ struct Ssd {
 struct SsdSystem {
     #[serde(rename = "@name", default)]
     name: String,
+    #[serde(rename = "Connectors")]
+    connectors: Option<SsdConnectors>,
     #[serde(rename = "Elements")]
     elements: Option<SsdElements>,
     #[serde(rename = "Connections")]
     connections: Option<SsdConnections>,
     #[serde(rename = "ParameterBindings")]
     bindings: Option<SsdBindings>,
+}
+
+#[derive(Deserialize)]
+struct SsdConnectors {
+    #[serde(rename = "Connector", default)]
+    connectors: Vec<SsdConnector>,
+}
+
+#[derive(Deserialize)]
+struct SsdConnector {
+    #[serde(rename = "@name")]
+    name: Option<String>,
+    #[serde(rename = "@kind")]
+    kind: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -689,6 +708,19 @@ impl SystemSpec {
         check_structure(xml, what, "SystemStructureDescription")?;
         let ssd: Ssd = deserialize(xml, what)?;
         let mut spec = SystemSpec { name: if ssd.name.is_empty() { ssd.system.name } else { ssd.name }, ..Default::default() };
+        for c in ssd.system.connectors.map(|c| c.connectors).unwrap_or_default() {
+            let name = c.name.ok_or_else(|| Error::new(format!("{what}: a system Connector has no name")))?;
+            let kind = c.kind.unwrap_or_default();
+            if !["input", "output", "parameter"].contains(&kind.as_str()) {
+                return Err(Error::new(format!(
+                    "{what}: system connector {name} of kind \"{kind}\" is not supported (input, output and parameter are)"
+                )));
+            }
+            if spec.connectors.iter().any(|(n, _)| *n == name) {
+                return Err(Error::new(format!("{what}: the system has two connectors named {name}")));
+            }
+            spec.connectors.push((name, kind));
+        }
         for c in ssd.system.elements.map(|e| e.components).unwrap_or_default() {
             let name = c.name.ok_or_else(|| Error::new(format!("{what}: a Component has no name")))?;
             let source = c.source.ok_or_else(|| Error::new(format!("{what}: component \"{name}\" has no source")))?;
@@ -723,9 +755,17 @@ impl SystemSpec {
                 .split_once('.')
                 .and_then(|(c, rest)| spec.components.iter_mut().find(|o| o.name == c).map(|o| (o, rest.to_string())));
             let Some((component, name)) = owner else {
+                if spec.connectors.iter().any(|(n, kind)| *n == p.name && kind == "parameter") {
+                    spec.connector_bindings.push(p);
+                    continue;
+                }
+                let parameters: Vec<&str> =
+                    spec.connectors.iter().filter(|(_, k)| k == "parameter").map(|(n, _)| n.as_str()).collect();
                 return Err(Error::new(format!(
-                    "{}: system parameter \"{}\" names no component (component.variable); system connectors are not supported",
-                    p.origin, p.name
+                    "{}: system parameter \"{}\" names no component (component.variable) and no parameter connector of the system ({})",
+                    p.origin,
+                    p.name,
+                    if parameters.is_empty() { "it has none".to_string() } else { parameters.join(", ") }
                 )));
             };
             component.parameters.push(ParameterSpec { name, ..p });
@@ -733,11 +773,34 @@ impl SystemSpec {
         for c in ssd.system.connections.map(|c| c.connections).unwrap_or_default() {
             let end = |v: Option<String>, k: &str| v.ok_or_else(|| Error::new(format!("{what}: a Connection lacks {k}")));
             let (sc, ec) = (end(c.start_connector, "startConnector")?, end(c.end_connector, "endConnector")?);
-            let (Some(se), Some(ee)) = (c.start_element, c.end_element) else {
-                return Err(Error::new(format!(
-                    "{what}: connection {sc} -> {ec} ends at a system connector, which is not supported"
-                )));
-            };
+            let (se, ee) = (c.start_element.unwrap_or_default(), c.end_element.unwrap_or_default());
+            let kind_of = |name: &str| spec.connectors.iter().find(|(n, _)| n == name).map(|(_, k)| k.clone());
+            match (se.is_empty(), ee.is_empty()) {
+                (true, true) => {
+                    return Err(Error::new(format!(
+                        "{what}: connection {sc} -> {ec} joins two system connectors, which is not supported"
+                    )))
+                }
+                (true, false) => match kind_of(&sc).as_deref() {
+                    Some("input" | "parameter") => {}
+                    Some(k) => {
+                        return Err(Error::new(format!("{what}: connection {sc} -> {ee}.{ec} starts at the system's {k} {sc}")))
+                    }
+                    None => {
+                        return Err(Error::new(format!("{what}: connection {sc} -> {ee}.{ec}: the system has no connector {sc}")))
+                    }
+                },
+                (false, true) => match kind_of(&ec).as_deref() {
+                    Some("output") => {}
+                    Some(k) => {
+                        return Err(Error::new(format!("{what}: connection {se}.{sc} -> {ec} ends at the system's {k} {ec}")))
+                    }
+                    None => {
+                        return Err(Error::new(format!("{what}: connection {se}.{sc} -> {ec}: the system has no connector {ec}")))
+                    }
+                },
+                (false, false) => {}
+            }
             let linear = match c.linear {
                 None => None,
                 Some(l) => {

@@ -135,6 +135,13 @@ pub struct System {
     pub bindings: Vec<Binding>,
     /// The (source, target) entries of each mapped connection.
     mappings: Vec<Vec<(f64, f64)>>,
+    /// The system's input connectors and the component inputs each feeds.
+    system_inputs: Vec<(String, Vec<InputPort>)>,
+    /// The system's output connectors: name, unit, and where in a sampled
+    /// row their component output is.
+    system_outputs: Vec<(String, Option<String>, usize)>,
+    /// Connections at system connectors, by name, for `connections`.
+    system_links: Vec<(String, String)>,
     pub defaults: Defaults,
     /// Whether a NaN or infinite output may go on into inputs and results.
     pub allow_nonfinite: std::cell::Cell<bool>,
@@ -340,14 +347,22 @@ impl System {
             order: vec![],
             bindings: vec![],
             mappings: vec![],
+            system_inputs: vec![],
+            system_outputs: vec![],
+            system_links: vec![],
             defaults: Defaults { start: spec.start_time, stop: spec.stop_time, step: spec.step, scheme: spec.scheme },
             allow_nonfinite: false.into(),
             clock,
             source: None,
             _unpacked: None,
         };
+        let mut parameter_targets: Vec<(String, usize, String)> = Vec::new();
         for conn in &spec.connections {
             let ((se, sc), (ee, ec)) = (&conn.from, &conn.to);
+            if se.is_empty() || ee.is_empty() {
+                system.connect_system(&spec, conn, &mut parameter_targets)?;
+                continue;
+            }
             let text = format!("connection {se}.{sc} -> {ee}.{ec}");
             let from =
                 system.index(se).ok_or_else(|| Error::new(format!("{text}: connection from unknown component \"{se}\"")))?;
@@ -440,6 +455,18 @@ impl System {
                 system.bindings.push(binding);
             }
         }
+        for p in &spec.connector_bindings {
+            let targets: Vec<&(String, usize, String)> = parameter_targets.iter().filter(|(c, _, _)| *c == p.name).collect();
+            if targets.is_empty() {
+                return Err(Error::new(format!("{}: the system's parameter {} is connected to nothing", p.origin, p.name)));
+            }
+            for (_, k, var) in targets {
+                let name = format!("{}.{var}", system.components[*k].name);
+                let binding =
+                    system.binding(&name, &p.text).map_err(|e| Error::new(format!("{}: {} -> {name}: {e}", p.origin, p.name)))?;
+                system.bindings.push(binding);
+            }
+        }
         system.plan = RefCell::new(Plan::new(&system.links));
         system.plans_into =
             (0..system.components.len()).map(|k| RefCell::new(Plan::new(system.links.iter().filter(|l| l.to == k)))).collect();
@@ -508,15 +535,26 @@ impl System {
                 linear: l.linear,
                 mapping: l.mapping.map(|m| self.mappings[m].clone()),
             })
+            .chain(self.system_links.iter().map(|(from, to)| ConnectionView {
+                from: from.clone(),
+                to: to.clone(),
+                linear: None,
+                mapping: None,
+            }))
             .collect()
     }
 
     /// Inputs that no connection feeds, as "component.variable".
     pub fn free_inputs(&self) -> Vec<String> {
-        let mut free = Vec::new();
+        let mut free: Vec<String> = self.system_inputs.iter().map(|(name, _)| name.clone()).collect();
         for (k, c) in self.components.iter().enumerate() {
             for v in c.instance.fmu.description.with_causality("input") {
-                if !self.links.iter().any(|l| l.to == k && l.to_vr == v.value_reference) {
+                let fed = self.links.iter().any(|l| l.to == k && l.to_vr == v.value_reference)
+                    || self
+                        .system_inputs
+                        .iter()
+                        .any(|(_, ports)| ports.contains(&InputPort { component: k, vr: v.value_reference }));
+                if !fed {
                     free.push(format!("{}.{}", c.name, v.name));
                 }
             }
@@ -524,8 +562,17 @@ impl System {
         free
     }
 
-    /// An unconnected Real input by its name `component.variable`.
-    pub fn free_input(&self, name: &str) -> Result<InputPort, Error> {
+    /// Whether the system has connections at connectors of its own.
+    pub fn has_system_connectors(&self) -> bool {
+        !self.system_links.is_empty()
+    }
+
+    /// The inputs one name feeds: a system input connector's component
+    /// inputs, or one unconnected Real input `component.variable`.
+    pub fn free_input(&self, name: &str) -> Result<Vec<InputPort>, Error> {
+        if let Some((_, ports)) = self.system_inputs.iter().find(|(n, _)| n == name) {
+            return Ok(ports.clone());
+        }
         let free = self.free_inputs();
         if !free.iter().any(|f| f == name) {
             return Err(Error::new(format!(
@@ -539,7 +586,7 @@ impl System {
         if var.kind() != Kind::Real {
             return Err(Error::new(format!("\"{name}\" is not a Real input")));
         }
-        Ok(InputPort { component: k, vr: var.value_reference })
+        Ok(vec![InputPort { component: k, vr: var.value_reference }])
     }
 
     pub fn set_input(&self, port: InputPort, value: f64) -> Result<(), CallError> {
@@ -630,6 +677,67 @@ impl System {
             from.conversion_to(&to).ok_or_else(|| format!("{at}: {unit} and {target} measure different quantities"))?;
         let value: f64 = p.text.trim().parse().map_err(|_| format!("{at}: \"{}\" is not a number", p.text))?;
         Ok((factor * value + offset).to_string())
+    }
+
+    /// A connection at one of the system's connectors: an input connector
+    /// feeds component inputs, a parameter connector component parameters
+    /// (collected in `parameters`), an output connector takes a component
+    /// output. Transformations there are not supported.
+    fn connect_system(
+        &mut self,
+        spec: &SystemSpec,
+        conn: &crate::spec::ConnectionSpec,
+        parameters: &mut Vec<(String, usize, String)>,
+    ) -> Result<(), Error> {
+        let ((se, sc), (ee, ec)) = (&conn.from, &conn.to);
+        let shown = |e: &str, c: &str| if e.is_empty() { c.to_string() } else { format!("{e}.{c}") };
+        let text = format!("connection {} -> {}", shown(se, sc), shown(ee, ec));
+        if conn.linear.is_some() || conn.mapping.is_some() {
+            return Err(Error::new(format!("{text}: transformations at system connectors are not supported")));
+        }
+        let component = |name: &str| self.index(name).ok_or_else(|| Error::new(format!("{text}: no component \"{name}\"")));
+        if se.is_empty() {
+            let k = component(ee)?;
+            let v = self.variable(k, ec)?;
+            let kind = spec.connectors.iter().find(|(n, _)| n == sc).map(|(_, kind)| kind.as_str()).unwrap_or("");
+            match (kind, v.causality()) {
+                ("input", "input") if v.kind() == Kind::Real => {
+                    let port = InputPort { component: k, vr: v.value_reference };
+                    if self.system_inputs.iter().any(|(_, ports)| ports.contains(&port)) {
+                        return Err(Error::new(format!("{text}: {ee}.{ec} is already fed by another connection")));
+                    }
+                    match self.system_inputs.iter_mut().find(|(n, _)| n == sc) {
+                        Some((_, ports)) => ports.push(port),
+                        None => self.system_inputs.push((sc.clone(), vec![port])),
+                    }
+                }
+                ("input", "input") => {
+                    return Err(Error::new(format!(
+                        "{text}: system inputs feed Real inputs only; {ee}.{ec} is {}",
+                        v.kind().as_str()
+                    )))
+                }
+                ("parameter", "parameter") => parameters.push((sc.clone(), k, ec.clone())),
+                (kind, causality) => {
+                    return Err(Error::new(format!(
+                        "{text}: the system's {kind} {sc} cannot feed {ee}.{ec} (causality {causality})"
+                    )))
+                }
+            }
+        } else {
+            let k = component(se)?;
+            let v = self.variable(k, sc)?;
+            if v.causality() != "output" {
+                return Err(Error::new(format!("{text}: {se}.{sc} is not an output")));
+            }
+            let at = self.outputs().iter().position(|(name, _)| *name == format!("{se}.{sc}")).expect("an output is sampled");
+            if self.system_outputs.iter().any(|(n, _, _)| n == ec) {
+                return Err(Error::new(format!("{text}: the system's output {ec} is already fed by another connection")));
+            }
+            self.system_outputs.push((ec.clone(), v.unit().map(str::to_string), at));
+        }
+        self.system_links.push((shown(se, sc), shown(ee, ec)));
+        Ok(())
     }
 
     /// What link `l` delivers for an output `value`: mapped, or transformed.
@@ -808,6 +916,9 @@ impl System {
                 }
             }
         }
+        for &(_, _, at) in &self.system_outputs {
+            row.push(row[at]);
+        }
         Ok(())
     }
 
@@ -816,6 +927,7 @@ impl System {
         self.components
             .iter()
             .flat_map(|c| c.outputs.iter().map(move |o| (format!("{}.{}", c.name, o.name), o.unit.clone())))
+            .chain(self.system_outputs.iter().map(|(name, unit, _)| (name.clone(), unit.clone())))
             .collect()
     }
 

@@ -194,6 +194,11 @@ impl PackedSystem {
         own.start = Some(Start::Boolean(gauss_seidel));
         add(&mut table, own, Role::GaussSeidel, slot);
 
+        if system.has_system_connectors() {
+            return Err("a packed system has no connectors of its own yet: its inputs and outputs are its components' \
+                        (connect them in the SSD without system connectors)"
+                .to_string());
+        }
         let outputs = system.outputs();
         let free = system.free_inputs();
         let mut column = 0;
@@ -210,7 +215,10 @@ impl PackedSystem {
                         column += 1;
                         Role::Output { column: column - 1 }
                     }
-                    "input" if free.contains(&name) => Role::Input(system.free_input(&name).map_err(|e| e.to_string())?),
+                    "input" if free.contains(&name) => {
+                        let ports = system.free_input(&name).map_err(|e| e.to_string())?;
+                        Role::Input(*ports.first().ok_or_else(|| format!("{name} feeds no input"))?)
+                    }
                     _ => continue,
                 };
                 let causality = match role {
