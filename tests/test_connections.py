@@ -275,3 +275,69 @@ def test_system_connectors_feed_inputs_bind_parameters_and_give_outputs(tmp_path
     ]:
         result = master("run", connected_system(tmp_path, connections), check=False)
         assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+
+
+NESTED_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="top">
+  <ssd:System name="top">
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
+        <ssv:Parameter name="inner.amp.k"><ssv:Real value="3"/></ssv:Parameter>
+        <ssv:Parameter name="inner.gain"><ssv:Real value="5"/></ssv:Parameter>
+      </ssv:Parameters></ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="source" source="gain.fmu"/>
+      <ssd:System name="inner">
+        <ssd:Connectors>
+          <ssd:Connector name="in" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="out" kind="output"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="gain" kind="parameter"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:Elements>
+          <ssd:Component name="amp" source="gain.fmu"/>
+          <ssd:Component name="second" source="gain.fmu"/>
+        </ssd:Elements>
+        <ssd:Connections>
+          <ssd:Connection startConnector="in" endElement="amp" endConnector="r"/>
+          <ssd:Connection startElement="amp" startConnector="y" endElement="second" endConnector="r"/>
+          <ssd:Connection startConnector="gain" endElement="second" endConnector="k"/>
+          <ssd:Connection startElement="second" startConnector="y" endConnector="out"/>
+        </ssd:Connections>
+      </ssd:System>
+      <ssd:Component name="sink" source="gain.fmu"/>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="source" startConnector="y" endElement="inner" endConnector="in">
+        <ssc:LinearTransformation factor="0.5"/>
+      </ssd:Connection>
+      <ssd:Connection startElement="inner" startConnector="out" endElement="sink" endConnector="r"/>
+    </ssd:Connections>
+  </ssd:System>
+</ssd:SystemStructureDescription>
+"""
+
+
+def test_a_nested_system_is_flattened_with_its_connectors_bindings_and_transformations(tmp_path):
+    shutil.copy(REPO / "target" / "test-fmus" / "gain.fmu", tmp_path / "gain.fmu")
+    ssd = tmp_path / "nested.ssd"
+    ssd.write_text(NESTED_SSD)
+    shown = master("inspect", ssd).stdout
+    for line in ["source.y -> inner.amp.r (times 0.5, plus 0)", "inner.amp.y -> inner.second.r",
+                 "inner.second.y -> sink.r"]:
+        assert line in shown, shown
+    out = tmp_path / "n.csv"
+    master("run", ssd, "--stop-time", 0.05, "--step", 0.01, "--gauss-seidel", "--output", out)
+    r = read_csv(out)
+    # source: 2*(r = 1) = 2; inner.amp: k = 3 from the top's binding, r = 0.5*2 = 1, y = 3;
+    # inner.second: k = 5 through the inner system's parameter connector, y = 15; sink: 2*15 = 30.
+    np.testing.assert_allclose(r["source.y"][1:], 2)
+    np.testing.assert_allclose(r["inner.amp.y"][1:], 3)
+    np.testing.assert_allclose(r["inner.second.y"][1:], 15)
+    np.testing.assert_allclose(r["sink.y"][1:], 30)
+    broken = NESTED_SSD.replace('endElement="inner" endConnector="in"', 'endElement="inner" endConnector="missing"')
+    ssd.write_text(broken)
+    result = master("run", ssd, check=False)
+    assert result.returncode == 1 and "nested system inner's input missing feeds nothing inside" in result.stderr, result.stderr

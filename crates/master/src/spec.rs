@@ -214,9 +214,6 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     {
                         return Err(Error::new(format!("{}: connection transformations ({local}) are not supported", at())));
                     }
-                    if local == "System" && parent == "Elements" {
-                        return Err(Error::new(format!("{}: nested systems are not supported", at())));
-                    }
                     if IGNORED.contains(&local.as_str()) {
                         if !empty {
                             skipping = Some(stack.len());
@@ -274,7 +271,7 @@ struct SsdSystem {
     bindings: Option<SsdBindings>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Default)]
 struct SsdConnectors {
     #[serde(rename = "Connector", default)]
     connectors: Vec<SsdConnector>,
@@ -288,10 +285,12 @@ struct SsdConnector {
     kind: Option<String>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Default)]
 struct SsdElements {
     #[serde(rename = "Component", default)]
     components: Vec<SsdComponent>,
+    #[serde(rename = "System", default)]
+    systems: Vec<SsdSystem>,
 }
 
 #[derive(Deserialize)]
@@ -308,7 +307,7 @@ struct SsdComponent {
     bindings: Option<SsdBindings>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Default)]
 struct SsdBindings {
     #[serde(rename = "ParameterBinding", default)]
     bindings: Vec<SsdBinding>,
@@ -413,13 +412,13 @@ struct ValueAttribute {
     unit: Option<String>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Default)]
 struct SsdConnections {
     #[serde(rename = "Connection", default)]
     connections: Vec<SsdConnection>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Clone, Default)]
 struct SsdConnection {
     #[serde(rename = "@startElement")]
     start_element: Option<String>,
@@ -439,13 +438,13 @@ struct SsdConnection {
     integer_mapping: Option<SsdMapping>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Clone, Default)]
 struct SsdMapping {
     #[serde(rename = "MapEntry", default)]
     entries: Vec<SsdMapEntry>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Clone, Default)]
 struct SsdMapEntry {
     #[serde(rename = "@source")]
     source: Option<String>,
@@ -480,7 +479,7 @@ impl SsdMapping {
     }
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Clone, Default)]
 struct SsdLinear {
     #[serde(rename = "@factor")]
     factor: Option<String>,
@@ -700,13 +699,151 @@ fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Re
     Ok(out)
 }
 
+/// A system with its nested systems flattened into it (SSP §5.3.3): their
+/// components become components named `sub.name`, their bindings apply
+/// with the prefix `sub.`, their parameter connectors become connectors
+/// `sub.name` of this system, and every connection through one of their
+/// input or output connectors is rewritten to run between components.
+fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
+    let mut elements = system.elements.take().unwrap_or_default();
+    let mut connections = system.connections.take().map(|c| c.connections).unwrap_or_default();
+    let mut bindings = system.bindings.take().map(|b| b.bindings).unwrap_or_default();
+    let mut connectors = system.connectors.take().map(|c| c.connectors).unwrap_or_default();
+    for sub in std::mem::take(&mut elements.systems) {
+        let sub = flatten(sub, what)?;
+        let name = sub.name.clone();
+        if name.is_empty() {
+            return Err(Error::new(format!("{what}: a nested System has no name")));
+        }
+        if elements.components.iter().any(|c| c.name.as_deref() == Some(name.as_str())) {
+            return Err(Error::new(format!("{what}: a component and a nested system are both named \"{name}\"")));
+        }
+        let qualified = |n: &str| format!("{name}.{n}");
+        let sub_elements = sub.elements.unwrap_or_default();
+        for mut c in sub_elements.components {
+            c.name = c.name.map(|n| qualified(&n));
+            elements.components.push(c);
+        }
+        for mut b in sub.bindings.map(|b| b.bindings).unwrap_or_default() {
+            b.prefix = qualified(&b.prefix);
+            bindings.push(b);
+        }
+        let kinds: Vec<(String, String)> = sub
+            .connectors
+            .map(|c| c.connectors)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|c| (c.name.unwrap_or_default(), c.kind.unwrap_or_default()))
+            .collect();
+        let kind_of = |c: &str| kinds.iter().find(|(n, _)| n == c).map(|(_, k)| k.as_str()).unwrap_or("");
+        for (n, k) in kinds.iter().filter(|(_, k)| k == "parameter") {
+            connectors.push(SsdConnector { name: Some(qualified(n)), kind: Some(k.clone()) });
+        }
+        // Inside the sub: what each of its input connectors feeds, and what feeds each output.
+        let mut feeds: Vec<(String, SsdConnection)> = Vec::new();
+        let mut fed_by: Vec<(String, SsdConnection)> = Vec::new();
+        for mut c in sub.connections.map(|c| c.connections).unwrap_or_default() {
+            let at_start = c.start_element.is_none();
+            c.start_element = c.start_element.map(|e| qualified(&e));
+            c.end_element = c.end_element.map(|e| qualified(&e));
+            let (sc, ec) = (c.start_connector.clone().unwrap_or_default(), c.end_connector.clone().unwrap_or_default());
+            match (at_start, c.end_element.is_none()) {
+                (false, false) => connections.push(c),
+                (true, false) if kind_of(&sc) == "parameter" => {
+                    c.start_connector = Some(qualified(&sc));
+                    connections.push(c);
+                }
+                (true, false) if kind_of(&sc) == "input" => feeds.push((sc, c)),
+                (false, true) if kind_of(&ec) == "output" => fed_by.push((ec, c)),
+                _ => {
+                    return Err(Error::new(format!(
+                        "{what}: in nested system {name}, connection {sc} -> {ec} does not run from an input or parameter \
+                         connector to a component, or from a component to an output connector"
+                    )))
+                }
+            }
+        }
+        let one_transformation = |outer: &SsdConnection, inner: &SsdConnection, at: &str| -> Result<SsdConnection, Error> {
+            let has = |c: &SsdConnection| c.linear.is_some() || c.boolean_mapping.is_some() || c.integer_mapping.is_some();
+            if has(outer) && has(inner) {
+                return Err(Error::new(format!("{what}: {at}: transformations on both sides of a nested system's connector")));
+            }
+            let mut joined = if has(inner) { inner.clone() } else { outer.clone() };
+            joined.suppress_unit_conversion = outer.suppress_unit_conversion.clone().or(inner.suppress_unit_conversion.clone());
+            Ok(joined)
+        };
+        let mut rewritten = Vec::new();
+        for c in connections {
+            let into = c.end_element.as_deref() == Some(name.as_str());
+            let out_of = c.start_element.as_deref() == Some(name.as_str());
+            if !into && !out_of {
+                rewritten.push(c);
+                continue;
+            }
+            let at = format!(
+                "connection {}.{} -> {}.{}",
+                c.start_element.as_deref().unwrap_or(""),
+                c.start_connector.as_deref().unwrap_or(""),
+                c.end_element.as_deref().unwrap_or(""),
+                c.end_connector.as_deref().unwrap_or("")
+            );
+            // The source, resolved through the sub's output connector.
+            let mut source = c.clone();
+            if out_of {
+                let sc = c.start_connector.clone().unwrap_or_default();
+                let inner = fed_by.iter().find(|(n, _)| *n == sc).map(|(_, i)| i).ok_or_else(|| {
+                    Error::new(format!("{what}: {at}: nested system {name} has no output {sc} fed from inside"))
+                })?;
+                source = one_transformation(&c, inner, &at)?;
+                source.start_element = inner.start_element.clone();
+                source.start_connector = inner.start_connector.clone();
+                source.end_element = c.end_element.clone();
+                source.end_connector = c.end_connector.clone();
+            }
+            if into {
+                let ec = c.end_connector.clone().unwrap_or_default();
+                let targets: Vec<&SsdConnection> = feeds.iter().filter(|(n, _)| *n == ec).map(|(_, i)| i).collect();
+                if targets.is_empty() {
+                    return Err(Error::new(format!("{what}: {at}: nested system {name}'s input {ec} feeds nothing inside")));
+                }
+                for inner in targets {
+                    let mut joined = one_transformation(&source, inner, &at)?;
+                    joined.start_element = source.start_element.clone();
+                    joined.start_connector = source.start_connector.clone();
+                    joined.end_element = inner.end_element.clone();
+                    joined.end_connector = inner.end_connector.clone();
+                    rewritten.push(joined);
+                }
+            } else {
+                rewritten.push(source);
+            }
+        }
+        connections = rewritten;
+    }
+    system.elements = Some(elements);
+    system.connections = Some(SsdConnections { connections });
+    system.bindings = Some(SsdBindings { bindings });
+    system.connectors = Some(SsdConnectors { connectors });
+    Ok(system)
+}
+
+/// The component a qualified `component.variable` names, by the longest
+/// component name it starts with (nested components have dotted names).
+pub(crate) fn owner_of<'a, 'q>(names: impl Iterator<Item = &'a str>, qualified: &'q str) -> Option<(&'a str, &'q str)> {
+    names
+        .filter(|n| qualified.len() > n.len() + 1 && qualified.starts_with(n) && qualified.as_bytes()[n.len()] == b'.')
+        .max_by_key(|n| n.len())
+        .map(|n| (n, &qualified[n.len() + 1..]))
+}
+
 impl SystemSpec {
     /// Reads an SSD's text; `base` is the folder its relative paths start
     /// from (the unpacked package, or the SSD's folder), and nothing outside
     /// it is read.
     pub fn from_ssd(xml: &str, base: &Path, what: &str) -> Result<SystemSpec, Error> {
         check_structure(xml, what, "SystemStructureDescription")?;
-        let ssd: Ssd = deserialize(xml, what)?;
+        let mut ssd: Ssd = deserialize(xml, what)?;
+        ssd.system = flatten(ssd.system, what)?;
         let mut spec = SystemSpec { name: if ssd.name.is_empty() { ssd.system.name } else { ssd.name }, ..Default::default() };
         for c in ssd.system.connectors.map(|c| c.connectors).unwrap_or_default() {
             let name = c.name.ok_or_else(|| Error::new(format!("{what}: a system Connector has no name")))?;
@@ -750,10 +887,9 @@ impl SystemSpec {
         // their qualified names (component.variable) and, being higher in
         // the hierarchy, override the components' own bindings.
         for p in read_bindings(ssd.system.bindings, base, what, "the system", &mut spec.files)? {
-            let owner = p
-                .name
-                .split_once('.')
-                .and_then(|(c, rest)| spec.components.iter_mut().find(|o| o.name == c).map(|o| (o, rest.to_string())));
+            let owner = owner_of(spec.components.iter().map(|c| c.name.as_str()), &p.name)
+                .map(|(c, rest)| (c.to_string(), rest.to_string()))
+                .and_then(|(c, rest)| spec.components.iter_mut().find(|o| o.name == c).map(|o| (o, rest)));
             let Some((component, name)) = owner else {
                 if spec.connectors.iter().any(|(n, kind)| *n == p.name && kind == "parameter") {
                     spec.connector_bindings.push(p);
@@ -920,7 +1056,11 @@ mod tests {
                 r#"<ssd:Component name="a" source="x.fmu"/><ssd:Component name="a" source="x.fmu"/>"#,
                 "two components are named \"a\"",
             ),
-            (r#"<ssd:System name="inner"/>"#, "line 7: nested systems are not supported"),
+            (r#"<ssd:System/>"#, "a nested System has no name"),
+            (
+                r#"<ssd:Component name="a" source="x.fmu"/><ssd:System name="a"/>"#,
+                "a component and a nested system are both named \"a\"",
+            ),
             (r#"<ssd:Frobnicate/>"#, "unknown SSP element <Frobnicate>"),
             (
                 r#"<ssd:Component name="a" source="x.fmu"><ssd:ParameterBindings><ssd:ParameterBinding source="/etc/passwd"/></ssd:ParameterBindings></ssd:Component>"#,

@@ -474,6 +474,13 @@ impl System {
         Ok(system)
     }
 
+    /// The component and variable of `component.variable`, by the longest
+    /// component name (nested systems' components have dotted names).
+    pub fn split<'q>(&self, qualified: &'q str) -> Option<(usize, &'q str)> {
+        let (component, variable) = crate::spec::owner_of(self.components.iter().map(|c| c.name.as_str()), qualified)?;
+        Some((self.index(component)?, variable))
+    }
+
     pub fn index(&self, name: &str) -> Option<usize> {
         self.components.iter().position(|c| c.name == name)
     }
@@ -492,11 +499,14 @@ impl System {
     /// A parameter value `component.variable` = `text`, parsed and range-checked
     /// against the variable's declaration: the one rule for system bindings and `--param`.
     pub fn binding(&self, target: &str, text: &str) -> Result<Binding, Error> {
-        let (component, var) =
-            target.split_once('.').ok_or_else(|| Error::new(format!("\"{target}\": expected component.variable")))?;
-        let Some(k) = self.index(component) else {
+        if !target.contains('.') {
+            return Err(Error::new(format!("\"{target}\": expected component.variable")));
+        }
+        let Some((k, var)) = self.split(target) else {
+            let component = target.split_once('.').map_or(target, |(c, _)| c);
             return Err(Error::new(format!("no component \"{component}\"; the components are {}", self.component_names())));
         };
+        let component = self.components[k].name.as_str();
         let md = &self.components[k].instance.fmu.description;
         let parameters: Vec<&str> = md.with_causality("parameter").map(|v| v.name.as_str()).collect();
         let Some(v) = md.variable(var) else {
@@ -580,8 +590,7 @@ impl System {
                 free.join(", ")
             )));
         }
-        let (c, v) = name.split_once('.').expect("a free input has a dot");
-        let k = self.index(c).expect("a free input's component exists");
+        let (k, v) = self.split(name).expect("a free input names its component");
         let var = self.variable(k, v)?;
         if var.kind() != Kind::Real {
             return Err(Error::new(format!("\"{name}\" is not a Real input")));
