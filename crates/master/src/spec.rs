@@ -583,14 +583,7 @@ fn read_bindings(
         }
         match (b.source, b.values) {
             (Some(file), None) => {
-                let origin = format!("{what}: {file}");
-                let path = inside(base, &file, &format!("{what}: {owner} parameter file"))?;
-                if !files.contains(&PathBuf::from(&file)) {
-                    files.push(PathBuf::from(&file));
-                }
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| Error::new(format!("{what}: cannot read parameter file {file}: {e}")))?;
-                check_structure(&text, &origin, "ParameterSet")?;
+                let (text, origin) = read_file_of(base, &file, what, &format!("{owner} parameter file"), files, "ParameterSet")?;
                 bound.extend(parameters(deserialize(&text, &origin)?, &b.prefix, &origin)?);
             }
             (None, Some(values)) => bound.extend(parameters(values.set, &b.prefix, what)?),
@@ -608,6 +601,27 @@ fn read_bindings(
     Ok(bound)
 }
 
+/// The text of a file the SSD names (it must stay inside `base`), checked
+/// for its SSP structure under `root`, and its name for messages; the file
+/// joins `files`.
+fn read_file_of(
+    base: &Path,
+    file: &str,
+    what: &str,
+    role: &str,
+    files: &mut Vec<PathBuf>,
+    root: &str,
+) -> Result<(String, String), Error> {
+    let origin = format!("{what}: {file}");
+    let path = inside(base, file, &format!("{what}: {role}"))?;
+    if !files.contains(&PathBuf::from(file)) {
+        files.push(PathBuf::from(file));
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::new(format!("{what}: cannot read {role} {file}: {e}")))?;
+    check_structure(&text, &origin, root)?;
+    Ok((text, origin))
+}
+
 /// A binding's parameter mapping, from its .ssm file or inline.
 fn read_mapping(
     m: SsdParameterMapping,
@@ -621,14 +635,8 @@ fn read_mapping(
     }
     match (m.source, m.inline) {
         (Some(file), None) => {
-            let origin = format!("{what}: {file}");
-            let path = inside(base, &file, &format!("{what}: {owner} parameter mapping"))?;
-            if !files.contains(&PathBuf::from(&file)) {
-                files.push(PathBuf::from(&file));
-            }
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| Error::new(format!("{what}: cannot read parameter mapping {file}: {e}")))?;
-            check_structure(&text, &origin, "ParameterMapping")?;
+            let (text, origin) =
+                read_file_of(base, &file, what, &format!("{owner} parameter mapping"), files, "ParameterMapping")?;
             deserialize(&text, &origin)
         }
         (None, Some(inline)) => Ok(inline),
