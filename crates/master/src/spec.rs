@@ -163,6 +163,10 @@ fn line_of(xml: &str, position: u64) -> usize {
     xml.as_bytes()[..(position as usize).min(xml.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
+/// How deep elements may nest in a system description (nested systems
+/// included): below the XML reader's own recursion limit of 128.
+const MAX_DEPTH: usize = 120;
+
 /// Refuses malformed XML, unknown SSP elements and what is not supported,
 /// each with its line.
 fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
@@ -223,6 +227,10 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     }
                 }
                 if !empty {
+                    // The content is read recursively: a bound keeps a hostile file off the stack's end.
+                    if stack.len() >= MAX_DEPTH {
+                        return Err(Error::new(format!("{}: elements nest deeper than {MAX_DEPTH} levels", at())));
+                    }
                     stack.push(local);
                 }
             }
@@ -1065,6 +1073,7 @@ mod tests {
                 "two components are named \"a\"",
             ),
             (r#"<ssd:System/>"#, "a nested System has no name"),
+            (&"<ssd:System name=\"s\"><ssd:Elements>".repeat(70), "elements nest deeper than 120 levels"),
             (
                 r#"<ssd:Component name="a" source="x.fmu"/><ssd:System name="a"/>"#,
                 "a component and a nested system are both named \"a\"",
