@@ -29,8 +29,10 @@ use crate::shared::SharedMemory;
 use crate::system::System;
 use crate::Error;
 
-/// Rows the ring holds; the child waits when the parent is this far behind.
+/// Rows the ring holds at most; the child waits when the parent is this
+/// far behind. A wide system gets fewer, so that the ring stays within RING_BYTES.
 const RING_ROWS: u64 = 4096;
+const RING_BYTES: usize = 16 << 20;
 /// Room for the child's encoded report.
 const REPORT_BYTES: usize = 1 << 16;
 /// How long the parent sleeps when the ring is empty.
@@ -245,6 +247,7 @@ fn decode_report(bytes: &[u8]) -> Option<Result<Report, Error>> {
 struct Ring {
     memory: SharedMemory,
     width: usize,
+    rows: u64,
 }
 
 #[repr(C)]
@@ -265,8 +268,9 @@ const ROWS_AT: usize = REPORT_AT + REPORT_BYTES;
 impl Ring {
     fn new(columns: usize) -> Result<Ring, Error> {
         let width = columns + 3;
-        let memory = SharedMemory::new(ROWS_AT + RING_ROWS as usize * width * 8)?;
-        Ok(Ring { memory, width })
+        let rows = (RING_BYTES / (width * 8)).clamp(16, RING_ROWS as usize) as u64;
+        let memory = SharedMemory::new(ROWS_AT + rows as usize * width * 8)?;
+        Ok(Ring { memory, width, rows })
     }
 
     fn header(&self) -> &Header {
@@ -276,8 +280,8 @@ impl Ring {
     }
 
     fn row(&self, n: u64) -> *mut f64 {
-        let offset = ROWS_AT + (n % RING_ROWS) as usize * self.width * 8;
-        // SAFETY: within the mapping: RING_ROWS rows of `width` f64 after ROWS_AT.
+        let offset = ROWS_AT + (n % self.rows) as usize * self.width * 8;
+        // SAFETY: within the mapping: `rows` rows of `width` f64 after ROWS_AT.
         unsafe { self.memory.as_ptr().add(offset) as *mut f64 }
     }
 
@@ -286,7 +290,7 @@ impl Ring {
     fn push(&self, step: u64, last: bool, t: f64, values: &[f64]) -> bool {
         let h = self.header();
         let head = h.head.load(Ordering::Relaxed);
-        while head - h.tail.load(Ordering::Acquire) >= RING_ROWS {
+        while head - h.tail.load(Ordering::Acquire) >= self.rows {
             std::thread::sleep(Duration::from_micros(20));
         }
         let row = self.row(head);
