@@ -264,8 +264,16 @@ def test_system_connectors_feed_inputs_bind_parameters_and_give_outputs(tmp_path
     shown = master("inspect", ssd).stdout
     assert "reference -> a.r" in shown and "b.y -> result" in shown and "a.k" in shown, shown
     assert "unconnected inputs: reference, a.u, b.u" in shown, shown
-    packed = master("pack", ssd, "--out", tmp_path / "p.fmu", check=False)
-    assert packed.returncode == 1 and "a packed system has no connectors of its own" in packed.stderr, packed.stderr
+    # Packed as one FMU, the system's connectors are its inputs and outputs.
+    master("pack", ssd, "--out", tmp_path / "p.fmu")
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(tmp_path / "p.fmu")) == []
+    signal = np.array([(0.0, 2.5), (1.0, 2.5)], dtype=[("time", "f8"), ("reference", "f8")])
+    packed = simulate_fmu(str(tmp_path / "p.fmu"), stop_time=0.05, output_interval=0.01, input=signal,
+                          output=["result", "a.y"])
+    np.testing.assert_allclose(packed["result"], r["result"])
+    np.testing.assert_allclose(packed["a.y"], r["a.y"])
     for connections, words in [
         ('<ssd:Connection startConnector="nothing" endElement="a" endConnector="r"/>', "the system has no connector nothing"),
         ('<ssd:Connection startConnector="result" endElement="a" endConnector="r"/>', "starts at the system's output result"),

@@ -572,9 +572,9 @@ impl System {
         free
     }
 
-    /// Whether the system has connections at connectors of its own.
-    pub fn has_system_connectors(&self) -> bool {
-        !self.system_links.is_empty()
+    /// The system's input connectors and the component inputs each feeds.
+    pub fn system_inputs(&self) -> &[(String, Vec<InputPort>)] {
+        &self.system_inputs
     }
 
     /// The inputs one name feeds: a system input connector's component

@@ -40,10 +40,24 @@ pub const OWN: &str = "master";
 enum Role {
     Step,
     GaussSeidel,
-    Parameter { component: usize, vr: u32, tunable: bool },
-    Calculated { component: usize, vr: u32, kind: Kind },
-    Output { column: usize },
-    Input(InputPort),
+    Parameter {
+        component: usize,
+        vr: u32,
+        tunable: bool,
+    },
+    Calculated {
+        component: usize,
+        vr: u32,
+        kind: Kind,
+    },
+    Output {
+        column: usize,
+    },
+    /// An input of the packed FMU: the inner inputs `ports[first..end]` it feeds.
+    Input {
+        first: usize,
+        end: usize,
+    },
 }
 
 /// The values behind the table (Field::Slot entries).
@@ -96,6 +110,8 @@ pub struct PackedSystem {
     roles: Vec<Role>,
     /// Table positions by what each step does with them.
     inputs: Vec<usize>,
+    /// The inner inputs the packed inputs feed (a system input connector feeds several).
+    ports: Vec<InputPort>,
     tunables: Vec<usize>,
     outputs: Vec<usize>,
     /// Each table entry's slot.
@@ -194,11 +210,7 @@ impl PackedSystem {
         own.start = Some(Start::Boolean(gauss_seidel));
         add(&mut table, own, Role::GaussSeidel, slot);
 
-        if system.has_system_connectors() {
-            return Err("a packed system has no connectors of its own yet: its inputs and outputs are its components' \
-                        (connect them in the SSD without system connectors)"
-                .to_string());
-        }
+        let mut ports: Vec<InputPort> = Vec::new();
         let outputs = system.outputs();
         let free = system.free_inputs();
         let mut column = 0;
@@ -216,8 +228,9 @@ impl PackedSystem {
                         Role::Output { column: column - 1 }
                     }
                     "input" if free.contains(&name) => {
-                        let ports = system.free_input(&name).map_err(|e| e.to_string())?;
-                        Role::Input(*ports.first().ok_or_else(|| format!("{name} feeds no input"))?)
+                        let first = ports.len();
+                        ports.extend(system.free_input(&name).map_err(|e| e.to_string())?);
+                        Role::Input { first, end: ports.len() }
                     }
                     _ => continue,
                 };
@@ -245,6 +258,36 @@ impl PackedSystem {
                 add(&mut table, var, role, slot);
             }
         }
+        // The system's own input connectors (each feeds its component inputs,
+        // starting from the first one's start) and output connectors.
+        for (name, fed) in system.system_inputs() {
+            let (c, vr) = (fed[0].component, fed[0].vr);
+            let v = system.components[c]
+                .instance
+                .fmu
+                .description
+                .model_variables
+                .variables
+                .iter()
+                .find(|v| v.value_reference == vr && v.causality() == "input");
+            let value = v.map_or(Value::Real(0.0), start_of);
+            let slot = store.push(&value);
+            let mut var = Variable::owned(name.clone(), Field::Slot(slot.0, slot.1), Causality::Input, Variability::Continuous);
+            var.unit = v.and_then(|v| v.unit()).map(|u| Cow::Owned(u.to_string()));
+            var.description = Cow::Owned(format!("The system's input connector {name}"));
+            var.start = Some(start_field(&value));
+            let first = ports.len();
+            ports.extend(fed.iter().copied());
+            add(&mut table, var, Role::Input { first, end: ports.len() }, slot);
+        }
+        for (k, (name, unit)) in outputs.iter().enumerate().skip(column) {
+            let slot = store.push(&Value::Real(0.0));
+            let mut var = Variable::owned(name.clone(), Field::Slot(slot.0, slot.1), Causality::Output, Variability::Continuous);
+            var.unit = unit.clone().map(Cow::Owned);
+            var.description = Cow::Owned(format!("The system's output connector {name}"));
+            var.initial_dependencies = None;
+            add(&mut table, var, Role::Output { column: k }, slot);
+        }
         let cs = |f: fn(&master::fmu::CoSimulation) -> Option<bool>| {
             system.components.iter().all(|c| c.instance.fmu.description.co_simulation.as_ref().and_then(f) == Some(true))
         };
@@ -267,13 +310,14 @@ impl PackedSystem {
         };
         let row = Vec::with_capacity(outputs.len());
         let having = |keep: fn(&Role) -> bool| (0..roles.len()).filter(|&k| keep(&roles[k])).collect::<Vec<_>>();
-        let inputs = having(|r| matches!(r, Role::Input(_)));
+        let inputs = having(|r| matches!(r, Role::Input { .. }));
         let tunables = having(|r| matches!(r, Role::Parameter { tunable: true, .. }));
         let outputs_at = having(|r| matches!(r, Role::Output { .. }));
         Ok(PackedSystem {
             info,
             table,
             inputs,
+            ports,
             tunables,
             outputs: outputs_at,
             roles,
@@ -342,8 +386,10 @@ impl PackedSystem {
     /// Hands the inputs, and tunable parameters that changed, to the inner FMUs.
     fn hand_in(&mut self) -> Result<(), String> {
         for &k in &self.inputs {
-            if let Role::Input(port) = self.roles[k] {
-                self.system.set_input(port, self.store.reals[self.slots[k].1]).map_err(|e| e.to_string())?;
+            if let Role::Input { first, end } = self.roles[k] {
+                for &port in &self.ports[first..end] {
+                    self.system.set_input(port, self.store.reals[self.slots[k].1]).map_err(|e| e.to_string())?;
+                }
             }
         }
         for &k in &self.tunables {
@@ -417,7 +463,9 @@ impl Model for PackedSystem {
                     vr,
                     value: self.store.get(self.slots[k]),
                 }),
-                Role::Input(port) => inputs.push((port, self.store.reals[self.slots[k].1])),
+                Role::Input { first, end } => {
+                    inputs.extend(self.ports[first..end].iter().map(|&port| (port, self.store.reals[self.slots[k].1])))
+                }
                 _ => {}
             }
         }
