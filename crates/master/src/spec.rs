@@ -78,6 +78,14 @@ pub enum Mapping {
 }
 
 impl Mapping {
+    /// The type of the values it maps.
+    pub fn kind(&self) -> Kind {
+        match self {
+            Mapping::Boolean(_) => Kind::Boolean,
+            Mapping::Integer(_) => Kind::Integer,
+        }
+    }
+
     /// The entries as numbers, the way connections carry Integers and Booleans.
     pub fn entries(&self) -> Vec<(f64, f64)> {
         match self {
@@ -536,6 +544,44 @@ pub fn inside(base: &Path, named: &str, what: &str) -> Result<PathBuf, Error> {
     Ok(base.join(path))
 }
 
+/// An xs:boolean.
+fn xml_boolean(text: &str) -> Option<bool> {
+    match text.trim() {
+        "true" | "1" => Some(true),
+        "false" | "0" => Some(false),
+        _ => None,
+    }
+}
+
+/// A `suppressUnitConversion` attribute; `at` names its element.
+fn suppress_unit_conversion(attribute: Option<&str>, at: &str) -> Result<bool, Error> {
+    match attribute {
+        None => Ok(false),
+        Some(text) => xml_boolean(text)
+            .ok_or_else(|| Error::new(format!("{at}: suppressUnitConversion \"{}\" is not true or false", text.trim()))),
+    }
+}
+
+/// A connection's or mapping entry's Boolean or Integer mapping transformation, if any.
+fn mapping_transformation(
+    boolean: Option<&SsdMapping>,
+    integer: Option<&SsdMapping>,
+    at: &str,
+) -> Result<Option<Mapping>, Error> {
+    match (boolean, integer) {
+        (Some(_), Some(_)) => Err(Error::new(format!("{at}: give one transformation, not two"))),
+        (Some(m), None) => {
+            Ok(Some(Mapping::Boolean(m.entries(&format!("{at}: BooleanMappingTransformation"), xml_boolean, "true or false")?)))
+        }
+        (None, Some(m)) => Ok(Some(Mapping::Integer(m.entries(
+            &format!("{at}: IntegerMappingTransformation"),
+            |t| t.parse::<i32>().ok(),
+            "an Integer",
+        )?))),
+        (None, None) => Ok(None),
+    }
+}
+
 fn number(text: Option<&str>, what: &str) -> Result<Option<f64>, Error> {
     match text {
         None => Ok(None),
@@ -672,38 +718,36 @@ fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Re
         if out.iter().any(|o| o.name == target) {
             return Err(Error::new(format!("{entry}: another entry already maps to {target}")));
         }
-        let number = |text: &str| text.trim().parse::<f64>().ok();
-        let text = match (&e.linear, &e.boolean_mapping, &e.integer_mapping) {
-            (None, None, None) => p.text.clone(),
-            (Some(l), None, None) if p.kind == Kind::Real => {
-                let factor = self::number(l.factor.as_deref(), &format!("{entry}: factor"))?.unwrap_or(1.0);
-                let offset = self::number(l.offset.as_deref(), &format!("{entry}: offset"))?.unwrap_or(0.0);
-                let value = number(&p.text).ok_or_else(|| Error::new(format!("{entry}: \"{}\" is not a number", p.text)))?;
+        let mapping = mapping_transformation(e.boolean_mapping.as_ref(), e.integer_mapping.as_ref(), &entry)?;
+        let text = match (&e.linear, mapping) {
+            (None, None) => p.text.clone(),
+            (Some(l), None) if p.kind == Kind::Real => {
+                let factor = number(l.factor.as_deref(), &format!("{entry}: factor"))?.unwrap_or(1.0);
+                let offset = number(l.offset.as_deref(), &format!("{entry}: offset"))?.unwrap_or(0.0);
+                let value = number(Some(&p.text), &entry)?.unwrap_or_default();
                 (factor * value + offset).to_string()
             }
-            (None, Some(m), None) if p.kind == Kind::Boolean => {
-                let parse = |t: &str| match t {
-                    "true" | "1" => Some(true),
-                    "false" | "0" => Some(false),
-                    _ => None,
-                };
-                let entries = m.entries(&entry, parse, "true or false")?;
-                let value =
-                    parse(p.text.trim()).ok_or_else(|| Error::new(format!("{entry}: \"{}\" is not a Boolean", p.text)))?;
-                entries.iter().find(|(s, _)| *s == value).map_or(value, |(_, t)| *t).to_string()
-            }
-            (None, None, Some(m)) if p.kind == Kind::Integer => {
-                let parse = |t: &str| t.parse::<i32>().ok();
-                let entries = m.entries(&entry, parse, "an Integer")?;
-                let value =
-                    parse(p.text.trim()).ok_or_else(|| Error::new(format!("{entry}: \"{}\" is not an Integer", p.text)))?;
-                entries.iter().find(|(s, _)| *s == value).map_or(value, |(_, t)| *t).to_string()
+            (None, Some(m)) if m.kind() == p.kind => {
+                let value = match p.kind {
+                    Kind::Boolean => xml_boolean(&p.text).map(|b| b as u8 as f64),
+                    _ => p.text.trim().parse::<i32>().ok().map(f64::from),
+                }
+                .ok_or_else(|| {
+                    let kind = if p.kind == Kind::Boolean { "a Boolean" } else { "an Integer" };
+                    Error::new(format!("{entry}: \"{}\" is not {kind}", p.text))
+                })?;
+                let mapped = m.entries().into_iter().find(|(s, _)| *s == value).map_or(value, |(_, t)| t);
+                if p.kind == Kind::Boolean {
+                    (mapped != 0.0).to_string()
+                } else {
+                    (mapped as i32).to_string()
+                }
             }
             _ => {
                 return Err(Error::new(format!("{entry}: one transformation that fits a {} parameter, at most", p.kind.as_str())))
             }
         };
-        let suppress = matches!(e.suppress_unit_conversion.as_deref().map(str::trim), Some("true" | "1"));
+        let suppress = suppress_unit_conversion(e.suppress_unit_conversion.as_deref(), &entry)?;
         out.push(ParameterSpec {
             name: target.to_string(),
             kind: p.kind,
@@ -963,32 +1007,11 @@ impl SystemSpec {
                 }
             };
             let at = format!("{what}: connection {se}.{sc} -> {ee}.{ec}");
-            let mapping = match (c.boolean_mapping, c.integer_mapping) {
-                (Some(_), Some(_)) => return Err(Error::new(format!("{at}: give one transformation, not two"))),
-                (Some(m), None) => Some(Mapping::Boolean(m.entries(
-                    &format!("{at}: BooleanMappingTransformation"),
-                    |t| match t {
-                        "true" | "1" => Some(true),
-                        "false" | "0" => Some(false),
-                        _ => None,
-                    },
-                    "true or false",
-                )?)),
-                (None, Some(m)) => Some(Mapping::Integer(m.entries(
-                    &format!("{at}: IntegerMappingTransformation"),
-                    |t| t.parse::<i32>().ok(),
-                    "an Integer",
-                )?)),
-                (None, None) => None,
-            };
+            let mapping = mapping_transformation(c.boolean_mapping.as_ref(), c.integer_mapping.as_ref(), &at)?;
             if mapping.is_some() && linear.is_some() {
                 return Err(Error::new(format!("{at}: give one transformation, not two")));
             }
-            let suppress_unit_conversion = match c.suppress_unit_conversion.as_deref().map(str::trim) {
-                None | Some("false") | Some("0") => false,
-                Some("true") | Some("1") => true,
-                Some(other) => return Err(Error::new(format!("{at}: suppressUnitConversion \"{other}\" is not true or false"))),
-            };
+            let suppress_unit_conversion = suppress_unit_conversion(c.suppress_unit_conversion.as_deref(), &at)?;
             spec.connections.push(ConnectionSpec { from: (se, sc), to: (ee, ec), linear, mapping, suppress_unit_conversion });
         }
         if let Some(e) = ssd.default_experiment {
@@ -1018,6 +1041,40 @@ mod tests {
     xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="s">
   <ssd:System name="s">
     <ssd:Elements>"#;
+
+    #[test]
+    fn a_parameter_mapping_maps_booleans_and_integers_and_checks_its_attributes() {
+        let spec = |kind: Kind, text: &str| ParameterSpec {
+            name: "p".into(),
+            kind,
+            text: text.into(),
+            origin: "o".into(),
+            unit: Some(("bar".into(), None)),
+        };
+        let entry = |inner: &str, extra: &str| -> SsmMapping {
+            deserialize(
+                &format!(
+                    r#"<ParameterMapping><MappingEntry source="p" target="q"{extra}>{inner}</MappingEntry></ParameterMapping>"#
+                ),
+                "m",
+            )
+            .unwrap()
+        };
+        let boolean =
+            entry(r#"<BooleanMappingTransformation><MapEntry source="true" target="false"/></BooleanMappingTransformation>"#, "");
+        assert_eq!(apply_mapping(&boolean, vec![spec(Kind::Boolean, "1")], "m").unwrap()[0].text, "false");
+        assert_eq!(apply_mapping(&boolean, vec![spec(Kind::Boolean, "false")], "m").unwrap()[0].text, "false");
+        let integer =
+            entry(r#"<IntegerMappingTransformation><MapEntry source="2" target="-7"/></IntegerMappingTransformation>"#, "");
+        assert_eq!(apply_mapping(&integer, vec![spec(Kind::Integer, "2")], "m").unwrap()[0].text, "-7");
+        assert_eq!(apply_mapping(&integer, vec![spec(Kind::Integer, "3")], "m").unwrap()[0].text, "3");
+        let kept = apply_mapping(&entry("", ""), vec![spec(Kind::Real, "1")], "m").unwrap();
+        assert!(kept[0].unit.is_some(), "units are converted unless suppressed");
+        let suppressed = apply_mapping(&entry("", r#" suppressUnitConversion="true""#), vec![spec(Kind::Real, "1")], "m");
+        assert!(suppressed.unwrap()[0].unit.is_none());
+        let bad = apply_mapping(&entry("", r#" suppressUnitConversion="maybe""#), vec![spec(Kind::Real, "1")], "m");
+        assert!(bad.unwrap_err().0.contains(r#"suppressUnitConversion "maybe" is not true or false"#));
+    }
 
     #[test]
     fn reads_components_connections_bindings_and_the_run_annotation() {
