@@ -26,7 +26,7 @@ use crate::instance::CallError;
 use crate::observer::{Column, Ended, Flow, Observer};
 use crate::run::{Report, Run};
 use crate::shared::SharedMemory;
-use crate::system::System;
+use crate::system::{run_kept, Kept, System};
 use crate::Error;
 
 /// Rows the ring holds at most; the child waits when the parent is this
@@ -544,31 +544,12 @@ pub fn run_cases(
             }
             let mut cases = std::fs::File::from(case_in);
             let mut outcomes = std::fs::File::from(outcome_out);
-            let mut loaded: Option<((PathBuf, Option<String>), System)> = None;
+            let mut kept = Kept::new();
             let mut k = [0u8; 8];
             while cases.read_exact(&mut k).is_ok() {
                 let k = u64::from_le_bytes(k) as usize;
-                let which = system_of(k);
-                let system = match loaded.take() {
-                    Some((w, s)) if w == which && s.reset().is_ok() => Ok(s),
-                    _ => System::load_variant(&which.0, which.1.as_deref(), false, crate::instance::Echo::stderr(3)).map(
-                        |mut s| {
-                            s.watch_on(watch.clone());
-                            s
-                        },
-                    ),
-                };
-                let outcome = match system {
-                    Err(e) => Err(e.0),
-                    Ok(s) => {
-                        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&s, k)))
-                            .unwrap_or_else(|_| Err("the case panicked in the master (a bug)".to_string()));
-                        if outcome.is_ok() {
-                            loaded = Some((which, s));
-                        }
-                        outcome
-                    }
-                };
+                let watched = |s: &mut System| s.watch_on(watch.clone());
+                let outcome = run_kept(&mut kept, system_of(k), watched, |s| run(s, k));
                 if outcomes.write_all(&encode_outcome(&outcome)).is_err() {
                     break;
                 }

@@ -16,7 +16,7 @@ use serde::Deserialize;
 use crate::observer::{find, Column, Ended, Flow, Metric, Metrics, Observer};
 use crate::results::{CsvWriter, Recorded};
 use crate::run::{Run, Settings};
-use crate::system::System;
+use crate::system::{run_kept, Kept, System};
 use crate::Error;
 
 /// The study file, as written.
@@ -662,29 +662,13 @@ pub fn run_cases<T: Send>(
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| {
-                let mut loaded: Vec<((PathBuf, Option<String>), System)> = Vec::new();
+                let mut kept = Kept::new();
                 loop {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     if k >= todo.end {
                         break;
                     }
-                    let which = system_of(k);
-                    let system = match loaded.iter().position(|(w, _)| *w == which).map(|i| loaded.swap_remove(i).1) {
-                        Some(system) if system.reset().is_ok() => Ok(system),
-                        _ => System::load_variant(&which.0, which.1.as_deref(), false, crate::instance::Echo::stderr(3)),
-                    };
-                    let outcome = match system {
-                        Err(e) => Err(e.0),
-                        Ok(system) => {
-                            // A panic is this case's failure, not a lost worker.
-                            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&system, k)))
-                                .unwrap_or_else(|_| Err("the case panicked in the master (a bug)".to_string()));
-                            if outcome.is_ok() {
-                                loaded.push((which, system));
-                            }
-                            outcome
-                        }
-                    };
+                    let outcome = run_kept(&mut kept, system_of(k), |_| {}, |system| run(system, k));
                     finished.lock().unwrap_or_else(|e| e.into_inner()).insert(k, outcome);
                     ready.notify_one();
                 }

@@ -216,6 +216,37 @@ impl Plan {
     }
 }
 
+/// The systems a case runner keeps between cases, by path and variant.
+pub type Kept = Vec<((std::path::PathBuf, Option<String>), System)>;
+
+/// Runs one case on the system `which`: one kept from an earlier case and
+/// reset (fmi2Reset), else one loaded anew and readied by `fresh`. A panic
+/// is the case's failure, not the runner's; after a success the system is
+/// kept for the next case, after a failure it is dropped.
+pub fn run_kept<T>(
+    kept: &mut Kept,
+    which: (std::path::PathBuf, Option<String>),
+    fresh: impl FnOnce(&mut System),
+    run: impl FnOnce(&System) -> Result<T, String>,
+) -> Result<T, String> {
+    let reused = kept.iter().position(|(w, _)| *w == which).map(|i| kept.swap_remove(i).1);
+    let system = match reused {
+        Some(system) if system.reset().is_ok() => system,
+        _ => {
+            let mut system =
+                System::load_variant(&which.0, which.1.as_deref(), false, crate::instance::Echo::stderr(3)).map_err(|e| e.0)?;
+            fresh(&mut system);
+            system
+        }
+    };
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run(&system)))
+        .unwrap_or_else(|_| Err("the case panicked in the master (a bug)".to_string()));
+    if outcome.is_ok() {
+        kept.push((which, system));
+    }
+    outcome
+}
+
 impl System {
     /// Loads `path`: an .ssp package, a bare .ssd, or one .fmu (a system of
     /// one, named after its modelIdentifier). FMU messages at `echo_from`
