@@ -38,6 +38,11 @@ SWITCH_MD = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
+def refused(result, words):
+    """The run failed (exit 1) and said `words`."""
+    assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+
+
 def switch_fmu(tmp_path, x_unit="bar", p_unit="Pa"):
     so = tmp_path / "switch.so"
     if not so.exists():
@@ -118,7 +123,7 @@ def test_connections_that_do_not_fit_are_refused_with_the_reason(tmp_path):
     for text, units, words in cases:
         ssd = system(tmp_path, text, **units)
         result = master("run", ssd, "--step", 0.1, "--output", tmp_path / "x.csv", check=False)
-        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+        refused(result, words)
 
 
 GAIN_SSD = """<?xml version="1.0" encoding="UTF-8"?>
@@ -183,7 +188,7 @@ def test_a_parameter_mapping_renames_and_transforms_and_drops_what_it_does_not_m
     ]:
         ssd = gain_system(tmp_path, inline.replace(ENTRIES, entries))
         result = master("run", ssd, "--stop-time", 0.05, "--output", tmp_path / "x.csv", check=False)
-        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+        refused(result, words)
 
 
 def test_a_parameter_value_in_another_unit_is_converted_or_refused(tmp_path):
@@ -209,7 +214,7 @@ def test_a_parameter_value_in_another_unit_is_converted_or_refused(tmp_path):
     for unit, units, words in [("bar", "", "no BaseUnit defines both units"),
                                ("m", '<ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>', "m and Pa measure different quantities")]:
         result = bound(6.5, unit, units)
-        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+        refused(result, words)
 
 
 CONNECTED_SSD = """<?xml version="1.0" encoding="UTF-8"?>
@@ -282,7 +287,7 @@ def test_system_connectors_feed_inputs_bind_parameters_and_give_outputs(tmp_path
         ('<ssd:Connection startConnector="reference" endElement="a" endConnector="r"/>', "the system's parameter gain is connected to nothing"),
     ]:
         result = master("run", connected_system(tmp_path, connections), check=False)
-        assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
+        refused(result, words)
 
 
 NESTED_SSD = """<?xml version="1.0" encoding="UTF-8"?>
@@ -347,5 +352,4 @@ def test_a_nested_system_is_flattened_with_its_connectors_bindings_and_transform
     np.testing.assert_allclose(r["sink.y"][1:], 30)
     broken = NESTED_SSD.replace('endElement="inner" endConnector="in"', 'endElement="inner" endConnector="missing"')
     ssd.write_text(broken)
-    result = master("run", ssd, check=False)
-    assert result.returncode == 1 and "nested system inner's input missing feeds nothing inside" in result.stderr, result.stderr
+    refused(master("run", ssd, check=False), "nested system inner's input missing feeds nothing inside")
