@@ -51,6 +51,16 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Check an FMU (.fmu) or a system (.ssp, .ssd) against the FMI 2.0 and
+    /// SSP 1.0 schemas and the rules fmpy.validation checks; every problem is
+    /// listed, and the exit status is 1 if there is one. A system is also
+    /// loaded (its FMUs instantiated, not run) once all its files are valid.
+    Validate {
+        path: PathBuf,
+        /// Which SSD of an .ssp (its file name without .ssd); default: all of them.
+        #[arg(long)]
+        variant: Option<String>,
+    },
     /// Run a parameter study (a TOML study file) into DIR/results.csv.
     Study(study::StudyArgs),
     /// Pack a system (.ssp or .ssd) of FMI 2.0 CS FMUs into one FMI 2.0 CS FMU.
@@ -476,12 +486,33 @@ fn pack(system: &Path, variant: Option<&str>, out: &Path, engine: Option<PathBuf
     written
 }
 
+fn validate(path: &Path, variant: Option<&str>) -> Result<ExitCode, Error> {
+    let report = validate::validate(path, variant)?;
+    for line in &report.checked {
+        println!("checked {line}");
+    }
+    for note in &report.notes {
+        println!("note: {note}");
+    }
+    if report.is_valid() {
+        println!("{}: valid", path.display());
+        return Ok(ExitCode::SUCCESS);
+    }
+    let n = report.problems.len();
+    println!("{}: {n} problem{}", path.display(), if n == 1 { "" } else { "s" });
+    for problem in &report.problems {
+        println!("  {problem}");
+    }
+    Ok(ExitCode::FAILURE)
+}
+
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(args) => run(*args),
         Command::Inspect { system, variant, json } => {
             inspect(&system, variant.as_deref(), json).map(|()| ExitCode::SUCCESS).map_err(Failure::Run)
         }
+        Command::Validate { path, variant } => validate(&path, variant.as_deref()).map_err(Failure::Run),
         Command::Study(args) => {
             study::study(args).map(|all| if all { ExitCode::SUCCESS } else { ExitCode::FAILURE }).map_err(Failure::Run)
         }

@@ -202,8 +202,23 @@ impl ScalarVariable {
         self.causality.as_deref().unwrap_or("local")
     }
 
+    pub fn variability(&self) -> &str {
+        self.variability.as_deref().unwrap_or("continuous")
+    }
+
     pub fn is_parameter(&self) -> bool {
         self.causality() == "parameter"
+    }
+}
+
+/// The initial of a variable that names none (FMI 2.0, Table 2.2.7).
+pub fn default_initial(causality: &str, variability: &str) -> Option<&'static str> {
+    match (variability, causality) {
+        ("constant", "output" | "local") | ("fixed" | "tunable", "parameter") => Some("exact"),
+        ("fixed" | "tunable", "calculatedParameter" | "local") | ("discrete" | "continuous", "output" | "local") => {
+            Some("calculated")
+        }
+        _ => None,
     }
 }
 
@@ -238,7 +253,7 @@ impl ModelDescription {
                 ));
             }
             let causality = v.causality();
-            let variability = v.variability.as_deref().unwrap_or("continuous");
+            let variability = v.variability();
             if !CAUSALITIES.contains(&causality) {
                 problems.push(format!("{at}: causality \"{causality}\" is not one of {}", CAUSALITIES.join(", ")));
                 continue;
@@ -273,11 +288,7 @@ impl ModelDescription {
             if variability == "continuous" && v.kind() != Kind::Real {
                 problems.push(format!("{at}: only Real variables can be continuous (the default variability)"));
             }
-            let default = match allowed {
-                [] => None,
-                [only] => Some(*only),
-                _ => Some("calculated"),
-            };
+            let default = default_initial(causality, variability);
             let initial = match v.initial.as_deref() {
                 None => default,
                 Some(i) if allowed.contains(&i) => Some(i),
