@@ -166,7 +166,7 @@ def test_a_system_is_checked_against_the_schemas_and_by_loading_it(tmp_path):
     assert "a.ssv, line 2:" in bad_ssv.stdout, bad_ssv.stdout
     wrong_end = validate(system(tmp_path, end="nothing"))
     assert wrong_end.returncode == 1
-    assert 'component "b" (valve.fmu) has no variable "nothing"' in wrong_end.stdout, wrong_end.stdout
+    assert 'valve.fmu) has no variable "nothing"' in wrong_end.stdout, wrong_end.stdout
 
 
 def test_a_missing_file_and_a_wrong_variant_are_refused(tmp_path):

@@ -104,6 +104,10 @@ pub struct Slots<'a> {
 
 /// Any model, as the framework drives it.
 pub trait Model: Sized + 'static {
+    /// Whether every instance of the type has the same description (a
+    /// static table and info), so that its GUID can be computed once.
+    const DESCRIPTION_IS_STATIC: bool = false;
+
     /// A new model with its start values, at fmi2Instantiate.
     fn instantiate(ctx: &mut Context) -> Result<Self, String>;
 
@@ -196,6 +200,8 @@ fn state_encoding(limit: usize) -> impl bincode::Options {
 }
 
 impl<T: StaticModel> Model for T {
+    const DESCRIPTION_IS_STATIC: bool = true;
+
     fn instantiate(_ctx: &mut Context) -> Result<Self, String> {
         Ok(T::with_start_values())
     }

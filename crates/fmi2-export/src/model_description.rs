@@ -2,8 +2,8 @@
 //! from. The GUID is a name-based UUID of the description itself, so any
 //! change to the interface changes the GUID.
 
-use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
-use quick_xml::Writer;
+use std::any::TypeId;
+use std::sync::Mutex;
 
 use crate::logger::Category;
 use crate::model::{Model, StaticModel};
@@ -70,15 +70,29 @@ fn units_used<M>(table: &[Variable<M>]) -> Vec<&str> {
     units
 }
 
-/// The GUID of a model: a name-based UUID of its description.
+/// The GUID of a model: a name-based UUID of its description. A model
+/// whose description is static has it computed once per process, since
+/// rendering and hashing the description costs more than the rest of
+/// fmi2Instantiate.
 pub fn guid<M: Model>(model: &M) -> String {
-    let text = render(model, GUID_PLACEHOLDER);
-    format!("{{{}}}", uuid::Uuid::new_v5(&uuid::Uuid::NAMESPACE_OID, text.as_bytes()))
+    static KNOWN: Mutex<Vec<(TypeId, String)>> = Mutex::new(Vec::new());
+    let compute = || format!("{{{}}}", uuid::Uuid::new_v5(&uuid::Uuid::NAMESPACE_OID, &render(model, GUID_PLACEHOLDER)));
+    if !M::DESCRIPTION_IS_STATIC {
+        return compute();
+    }
+    let id = TypeId::of::<M>();
+    let known = |list: &Vec<(TypeId, String)>| list.iter().find(|(t, _)| *t == id).map(|(_, g)| g.clone());
+    if let Some(guid) = known(&KNOWN.lock().unwrap_or_else(|e| e.into_inner())) {
+        return guid;
+    }
+    let guid = compute();
+    KNOWN.lock().unwrap_or_else(|e| e.into_inner()).push((id, guid.clone()));
+    guid
 }
 
 /// The complete modelDescription.xml of a model.
 pub fn model_description<M: Model>(model: &M) -> String {
-    render(model, &guid(model))
+    String::from_utf8(render(model, &guid(model))).expect("the writer writes UTF-8 from &str")
 }
 
 /// The modelDescription.xml of a static model.
@@ -86,9 +100,11 @@ pub fn describe<M: StaticModel>() -> String {
     model_description(&M::with_start_values())
 }
 
-fn render<M: Model>(model: &M, guid: &str) -> String {
-    let mut xml = Xml(Writer::new_with_indent(Vec::new(), b' ', 2));
-    xml.0.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None))).unwrap();
+/// The description's bytes, in UTF-8.
+fn render<M: Model>(model: &M, guid: &str) -> Vec<u8> {
+    // Sized for the largest description here, so that it is written without regrowing.
+    let mut xml = Xml { out: Vec::with_capacity(64 << 10), level: 0 };
+    xml.declaration();
     let info = model.info();
     let table = model.variables();
     let yes_no = |b: bool| if b { "true" } else { "false" };
@@ -200,9 +216,9 @@ fn render<M: Model>(model: &M, guid: &str) -> String {
     }
     xml.close("ModelStructure");
     xml.close("fmiModelDescription");
-    let mut text = String::from_utf8(xml.0.into_inner()).unwrap();
-    text.push('\n');
-    text
+    let mut bytes = xml.out;
+    bytes.push(b'\n');
+    bytes
 }
 
 /// Sorted indices of the knowns a variable depends on; each must be an
@@ -271,23 +287,55 @@ fn write_variable<M>(xml: &mut Xml, var: &Variable<M>, vr: u32) {
     xml.close("ScalarVariable");
 }
 
-struct Xml(Writer<Vec<u8>>);
+/// An indenting XML writer, two spaces a level, straight into bytes:
+/// quick-xml's escaping without building an event per element, which made
+/// the description (and so the GUID at fmi2Instantiate) several times dearer.
+struct Xml {
+    out: Vec<u8>,
+    level: usize,
+}
 
 impl Xml {
+    fn line(&mut self) {
+        if !self.out.is_empty() {
+            self.out.push(b'\n');
+            self.out.resize(self.out.len() + 2 * self.level, b' ');
+        }
+    }
+
+    fn tag(&mut self, name: &str, attrs: &[(&str, &str)], end: &[u8]) {
+        self.line();
+        self.out.push(b'<');
+        self.out.extend_from_slice(name.as_bytes());
+        for (key, value) in attrs {
+            self.out.push(b' ');
+            self.out.extend_from_slice(key.as_bytes());
+            self.out.extend_from_slice(b"=\"");
+            self.out.extend_from_slice(quick_xml::escape::escape(*value).as_bytes());
+            self.out.push(b'"');
+        }
+        self.out.extend_from_slice(end);
+    }
+
+    fn declaration(&mut self) {
+        self.out.extend_from_slice(br#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    }
+
     fn open(&mut self, name: &str, attrs: &[(&str, &str)]) {
-        let mut e = BytesStart::new(name);
-        e.extend_attributes(attrs.iter().copied());
-        self.0.write_event(Event::Start(e)).unwrap();
+        self.tag(name, attrs, b">");
+        self.level += 1;
     }
 
     fn empty(&mut self, name: &str, attrs: &[(&str, &str)]) {
-        let mut e = BytesStart::new(name);
-        e.extend_attributes(attrs.iter().copied());
-        self.0.write_event(Event::Empty(e)).unwrap();
+        self.tag(name, attrs, b"/>");
     }
 
     fn close(&mut self, name: &str) {
-        self.0.write_event(Event::End(BytesEnd::new(name))).unwrap();
+        self.level -= 1;
+        self.line();
+        self.out.extend_from_slice(b"</");
+        self.out.extend_from_slice(name.as_bytes());
+        self.out.push(b'>');
     }
 }
 

@@ -486,24 +486,23 @@ fn pack(system: &Path, variant: Option<&str>, out: &Path, engine: Option<PathBuf
     written
 }
 
+/// Runs `master-validate` beside this program: the schema check links
+/// libxml2 (and through it ICU and libstdc++), whose loading would slow
+/// every other command's start-up.
 fn validate(path: &Path, variant: Option<&str>) -> Result<ExitCode, Error> {
-    let report = validate::validate(path, variant)?;
-    for line in &report.checked {
-        println!("checked {line}");
+    use std::os::unix::process::CommandExt;
+    let program = std::env::current_exe()
+        .ok()
+        .and_then(|me| Some(me.parent()?.join("master-validate")))
+        .filter(|p| p.is_file())
+        .ok_or_else(|| Error::new("master-validate is not beside this program; build the workspace (cargo build --release)"))?;
+    let mut command = std::process::Command::new(&program);
+    command.arg(path);
+    if let Some(v) = variant {
+        command.args(["--variant", v]);
     }
-    for note in &report.notes {
-        println!("note: {note}");
-    }
-    if report.is_valid() {
-        println!("{}: valid", path.display());
-        return Ok(ExitCode::SUCCESS);
-    }
-    let n = report.problems.len();
-    println!("{}: {n} problem{}", path.display(), if n == 1 { "" } else { "s" });
-    for problem in &report.problems {
-        println!("  {problem}");
-    }
-    Ok(ExitCode::FAILURE)
+    let e = command.exec();
+    Err(Error::new(format!("cannot run {}: {e}", program.display())))
 }
 
 fn main() -> ExitCode {
