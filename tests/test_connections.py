@@ -43,14 +43,33 @@ def refused(result, words):
     assert result.returncode == 1 and words in result.stderr, (words, result.stderr)
 
 
-def switch_fmu(tmp_path, x_unit="bar", p_unit="Pa"):
+ENUMERATIONS = """  <TypeDefinitions>
+    <SimpleType name="Phase"><Enumeration><Item name="idle" value="0"/><Item name="run" value="1"/><Item name="stop" value="2"/></Enumeration></SimpleType>
+    <SimpleType name="Mode"><Enumeration><Item name="off" value="10"/><Item name="run" value="20"/><Item name="stop" value="30"/><Item name="idle" value="40"/></Enumeration></SimpleType>
+  </TypeDefinitions>
+"""
+
+
+def with_enumerations(md):
+    """count as a Phase, k as a Mode, and a Mode parameter (vr 9, which the C code ignores)."""
+    md = md.replace("  <DefaultExperiment", ENUMERATIONS + "  <DefaultExperiment")
+    md = md.replace('causality="output" variability="discrete"><Integer/>',
+                    'causality="output" variability="discrete"><Enumeration declaredType="Phase"/>')
+    md = md.replace('causality="input" variability="discrete"><Integer start="0"/>',
+                    'causality="input" variability="discrete"><Enumeration declaredType="Mode" start="10"/>')
+    return md.replace("  </ModelVariables>", '    <ScalarVariable name="mode" valueReference="9" causality="parameter" '
+                      'variability="fixed"><Enumeration declaredType="Mode" start="10"/></ScalarVariable>\n  </ModelVariables>')
+
+
+def switch_fmu(tmp_path, x_unit="bar", p_unit="Pa", enumerations=False):
     so = tmp_path / "switch.so"
     if not so.exists():
         subprocess.run(["cc", "-shared", "-fPIC", "-O1", "-o", str(so), str(REPO / "tests" / "c" / "switch_fmu.c")],
                        check=True)
     path = tmp_path / "switch.fmu"
+    md = SWITCH_MD.replace("{x_unit}", x_unit).replace("{p_unit}", p_unit)
     with zipfile.ZipFile(path, "w") as z:
-        z.writestr("modelDescription.xml", SWITCH_MD.replace("{x_unit}", x_unit).replace("{p_unit}", p_unit))
+        z.writestr("modelDescription.xml", with_enumerations(md) if enumerations else md)
         z.writestr("binaries/linux64/switch.so", so.read_bytes())
     return path
 
@@ -124,6 +143,56 @@ def test_connections_that_do_not_fit_are_refused_with_the_reason(tmp_path):
         ssd = system(tmp_path, text, **units)
         result = master("run", ssd, "--step", 0.1, "--output", tmp_path / "x.csv", check=False)
         refused(result, words)
+
+
+ENUMERATION_MAPPED = connection("count", "k", '<ssc:EnumerationMappingTransformation>'
+                                '<ssc:MapEntry source="idle" target="off"/></ssc:EnumerationMappingTransformation>')
+
+
+def test_an_enumeration_mapping_maps_items_by_name(tmp_path):
+    ssd = system(tmp_path, ENUMERATION_MAPPED, enumerations=True)
+    out = tmp_path / "e.csv"
+    master("run", ssd, "--step", 0.1, "--stop-time", 1, "--gauss-seidel", "--output", out)
+    r = read_csv(out)
+    count = np.round(r["time"] / 0.1).astype(int) % 3
+    # idle (0) -> off (10) by its entry; run (1) and stop (2) by name -> 20 and 30; echo = k, flag false.
+    np.testing.assert_array_equal(r["second.echo"][1:], np.array([10, 20, 30])[count][1:])
+    for inner, words in [
+        ('<ssc:MapEntry source="walk" target="off"/>', 'the output\'s enumeration has no item "walk"; its items are idle, run, stop'),
+        ('<ssc:MapEntry source="idle" target="sleep"/>', 'the input\'s enumeration has no item "sleep"'),
+    ]:
+        text = connection("count", "k", f"<ssc:EnumerationMappingTransformation>{inner}</ssc:EnumerationMappingTransformation>")
+        refused(master("run", system(tmp_path, text, enumerations=True), "--step", 0.1, "--output", tmp_path / "x.csv",
+                       check=False), words)
+    # Without enumeration types the mapping has nothing to map by.
+    refused(master("run", system(tmp_path, ENUMERATION_MAPPED), "--step", 0.1, "--output", tmp_path / "x.csv", check=False),
+            "needs Enumeration variables with a declared type")
+
+
+def test_an_enumeration_parameter_takes_an_item_name_or_value(tmp_path):
+    ssd = system(tmp_path, connection("x", "p"), enumerations=True)
+    bound = lambda *args: [v["bound"] for v in json.loads(master("inspect", ssd, "--json", *args).stdout)["components"][1]
+                           ["variables"] if v["name"] == "mode"]
+    assert bound() == [None]
+    for text in ["run", "20"]:
+        done = master("run", ssd, "--step", 0.1, "--stop-time", 0.2, "--param", f"second.mode={text}",
+                      "--output", tmp_path / "x.csv", check=False)
+        assert done.returncode == 0, done.stderr
+    refused(master("run", ssd, "--step", 0.1, "--param", "second.mode=walk", "--output", tmp_path / "x.csv", check=False),
+            "the valid values are off (10), run (20), stop (30), idle (40)")
+    ssv = tmp_path / "first.ssv"
+    with_binding = ssd.read_text().replace('<ssd:Component name="second" source="switch.fmu"/>',
+                                           '<ssd:Component name="second" source="switch.fmu"><ssd:ParameterBindings>'
+                                           '<ssd:ParameterBinding source="first.ssv"/></ssd:ParameterBindings></ssd:Component>')
+    ssd.write_text(with_binding)
+    for value, words in [("stop", None), ("walk", "no item of the enumeration")]:
+        ssv.write_text('<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
+                       'SystemStructureParameterValues" version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="mode">'
+                       f'<ssv:Enumeration value="{value}"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>')
+        if words is None:
+            assert bound() == ["30"]
+        else:
+            refused(master("inspect", ssd, check=False), words)
 
 
 GAIN_SSD = """<?xml version="1.0" encoding="UTF-8"?>

@@ -29,8 +29,39 @@ pub struct ModelDescription {
     pub default_experiment: Option<DefaultExperiment>,
     #[serde(rename = "UnitDefinitions")]
     pub unit_definitions: Option<UnitDefinitions>,
+    #[serde(rename = "TypeDefinitions")]
+    pub type_definitions: Option<TypeDefinitions>,
     #[serde(rename = "ModelVariables")]
     pub model_variables: ModelVariables,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+pub struct TypeDefinitions {
+    #[serde(rename = "SimpleType", default)]
+    pub types: Vec<SimpleType>,
+}
+
+/// A declared type; only enumerations' items matter to an importer.
+#[derive(Debug, Clone, Deserialize)]
+pub struct SimpleType {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "Enumeration")]
+    pub enumeration: Option<EnumerationType>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct EnumerationType {
+    #[serde(rename = "Item", default)]
+    pub items: Vec<Item>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Item {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "@value")]
+    pub value: i32,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]
@@ -90,6 +121,13 @@ impl BaseUnit {
 }
 
 impl ModelDescription {
+    /// The items of an Enumeration variable's type; None for other variables.
+    pub fn items(&self, v: &ScalarVariable) -> Option<&[Item]> {
+        let declared = v.enumeration.as_ref()?.declared_type.as_deref()?;
+        let types = &self.type_definitions.as_ref()?.types;
+        Some(&types.iter().find(|t| t.name == declared)?.enumeration.as_ref()?.items)
+    }
+
     /// The SI definition of a unit this FMU declares.
     pub fn base_unit(&self, name: &str) -> Option<BaseUnit> {
         self.unit_definitions.as_ref()?.units.iter().find(|u| u.name == name)?.base
@@ -160,6 +198,8 @@ pub struct TypeAttributes {
     pub min: Option<f64>,
     #[serde(rename = "@max")]
     pub max: Option<f64>,
+    #[serde(rename = "@declaredType")]
+    pub declared_type: Option<String>,
 }
 
 impl ScalarVariable {

@@ -64,8 +64,9 @@ pub struct ConnectionSpec {
     pub to: (String, String),
     /// An SSC LinearTransformation: the input gets factor·output + offset.
     pub linear: Option<(f64, f64)>,
-    /// An SSC BooleanMappingTransformation or IntegerMappingTransformation:
-    /// (source, target) entries, Booleans as 0 and 1; unmapped values pass.
+    /// An SSC Boolean, Integer or EnumerationMappingTransformation:
+    /// (source, target) entries; unmapped values pass (enumeration items
+    /// by name, resolved against the FMUs when the system is built).
     pub mapping: Option<Mapping>,
     /// `suppressUnitConversion`: connect different units as they are.
     pub suppress_unit_conversion: bool,
@@ -75,6 +76,8 @@ pub struct ConnectionSpec {
 pub enum Mapping {
     Boolean(Vec<(bool, bool)>),
     Integer(Vec<(i32, i32)>),
+    /// By item name.
+    Enumeration(Vec<(String, String)>),
 }
 
 impl Mapping {
@@ -82,15 +85,17 @@ impl Mapping {
     pub fn kind(&self) -> Kind {
         match self {
             Mapping::Boolean(_) => Kind::Boolean,
-            Mapping::Integer(_) => Kind::Integer,
+            Mapping::Integer(_) | Mapping::Enumeration(_) => Kind::Integer,
         }
     }
 
-    /// The entries as numbers, the way connections carry Integers and Booleans.
-    pub fn entries(&self) -> Vec<(f64, f64)> {
+    /// The entries as numbers, the way connections carry Integers and
+    /// Booleans; None for enumeration items, which need their types' values.
+    pub fn entries(&self) -> Option<Vec<(f64, f64)>> {
         match self {
-            Mapping::Boolean(e) => e.iter().map(|&(s, t)| (s as u8 as f64, t as u8 as f64)).collect(),
-            Mapping::Integer(e) => e.iter().map(|&(s, t)| (s as f64, t as f64)).collect(),
+            Mapping::Boolean(e) => Some(e.iter().map(|&(s, t)| (s as u8 as f64, t as u8 as f64)).collect()),
+            Mapping::Integer(e) => Some(e.iter().map(|&(s, t)| (s as f64, t as f64)).collect()),
+            Mapping::Enumeration(_) => None,
         }
     }
 }
@@ -141,6 +146,7 @@ const READ: &[&str] = &[
     "LinearTransformation",
     "BooleanMappingTransformation",
     "IntegerMappingTransformation",
+    "EnumerationMappingTransformation",
     "MapEntry",
     "ParameterMapping",
     "MappingEntry",
@@ -220,7 +226,12 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     if local.starts_with("SignalDictionar") {
                         return Err(Error::new(format!("{}: signal dictionaries are not supported", at())));
                     }
-                    let supported = ["LinearTransformation", "BooleanMappingTransformation", "IntegerMappingTransformation"];
+                    let supported = [
+                        "LinearTransformation",
+                        "BooleanMappingTransformation",
+                        "IntegerMappingTransformation",
+                        "EnumerationMappingTransformation",
+                    ];
                     if local.ends_with("Transformation")
                         && !(supported.contains(&local.as_str()) && matches!(parent, "Connection" | "MappingEntry"))
                     {
@@ -374,6 +385,8 @@ struct SsmEntry {
     boolean_mapping: Option<SsdMapping>,
     #[serde(rename = "IntegerMappingTransformation")]
     integer_mapping: Option<SsdMapping>,
+    #[serde(rename = "EnumerationMappingTransformation")]
+    enumeration_mapping: Option<SsdMapping>,
 }
 
 #[derive(Deserialize)]
@@ -452,6 +465,8 @@ struct SsdConnection {
     boolean_mapping: Option<SsdMapping>,
     #[serde(rename = "IntegerMappingTransformation")]
     integer_mapping: Option<SsdMapping>,
+    #[serde(rename = "EnumerationMappingTransformation")]
+    enumeration_mapping: Option<SsdMapping>,
 }
 
 #[derive(Deserialize, Clone, Default)]
@@ -470,7 +485,7 @@ struct SsdMapEntry {
 
 impl SsdMapping {
     /// The entries, each parsed by `parse`; a source given twice is refused.
-    fn entries<T: PartialEq + Copy>(
+    fn entries<T: PartialEq + Clone>(
         &self,
         at: &str,
         parse: impl Fn(&str) -> Option<T>,
@@ -562,23 +577,30 @@ fn suppress_unit_conversion(attribute: Option<&str>, at: &str) -> Result<bool, E
     }
 }
 
-/// A connection's or mapping entry's Boolean or Integer mapping transformation, if any.
+/// A connection's or mapping entry's Boolean, Integer or Enumeration
+/// mapping transformation, if any.
 fn mapping_transformation(
     boolean: Option<&SsdMapping>,
     integer: Option<&SsdMapping>,
+    enumeration: Option<&SsdMapping>,
     at: &str,
 ) -> Result<Option<Mapping>, Error> {
-    match (boolean, integer) {
-        (Some(_), Some(_)) => Err(Error::new(format!("{at}: give one transformation, not two"))),
-        (Some(m), None) => {
+    match (boolean, integer, enumeration) {
+        (Some(m), None, None) => {
             Ok(Some(Mapping::Boolean(m.entries(&format!("{at}: BooleanMappingTransformation"), xml_boolean, "true or false")?)))
         }
-        (None, Some(m)) => Ok(Some(Mapping::Integer(m.entries(
+        (None, Some(m), None) => Ok(Some(Mapping::Integer(m.entries(
             &format!("{at}: IntegerMappingTransformation"),
             |t| t.parse::<i32>().ok(),
             "an Integer",
         )?))),
-        (None, None) => Ok(None),
+        (None, None, Some(m)) => Ok(Some(Mapping::Enumeration(m.entries(
+            &format!("{at}: EnumerationMappingTransformation"),
+            |t| (!t.is_empty()).then(|| t.to_string()),
+            "an item name",
+        )?))),
+        (None, None, None) => Ok(None),
+        _ => Err(Error::new(format!("{at}: give one transformation, not two"))),
     }
 }
 
@@ -593,12 +615,17 @@ fn parameters(set: ParameterSet, prefix: &str, origin: &str) -> Result<Vec<Param
     let mut out = Vec::new();
     let units = set.units.map(|u| u.units).unwrap_or_default();
     for p in set.parameters.map(|p| p.parameters).unwrap_or_default() {
-        let typed = [(Kind::Real, p.real), (Kind::Integer, p.integer), (Kind::Boolean, p.boolean), (Kind::String, p.string)];
-        if p.enumeration.is_some() || p.binary.is_some() {
-            return Err(Error::new(format!(
-                "{origin}: parameter \"{}\": Enumeration and Binary values are not supported",
-                p.name
-            )));
+        // An Enumeration value is an item name, which the binding resolves
+        // against the variable's enumeration type.
+        let typed = [
+            (Kind::Real, p.real),
+            (Kind::Integer, p.integer),
+            (Kind::Boolean, p.boolean),
+            (Kind::String, p.string),
+            (Kind::Integer, p.enumeration),
+        ];
+        if p.binary.is_some() {
+            return Err(Error::new(format!("{origin}: parameter \"{}\": Binary values are not supported", p.name)));
         }
         let mut given = typed.into_iter().filter_map(|(k, v)| v.map(|v| (k, v)));
         let (kind, value) = given.next().ok_or_else(|| Error::new(format!("{origin}: parameter \"{}\" has no value", p.name)))?;
@@ -718,7 +745,12 @@ fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Re
         if out.iter().any(|o| o.name == target) {
             return Err(Error::new(format!("{entry}: another entry already maps to {target}")));
         }
-        let mapping = mapping_transformation(e.boolean_mapping.as_ref(), e.integer_mapping.as_ref(), &entry)?;
+        let mapping = mapping_transformation(
+            e.boolean_mapping.as_ref(),
+            e.integer_mapping.as_ref(),
+            e.enumeration_mapping.as_ref(),
+            &entry,
+        )?;
         let text = match (&e.linear, mapping) {
             (None, None) => p.text.clone(),
             (Some(l), None) if p.kind == Kind::Real => {
@@ -726,6 +758,10 @@ fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Re
                 let offset = number(l.offset.as_deref(), &format!("{entry}: offset"))?.unwrap_or(0.0);
                 let value = number(Some(&p.text), &entry)?.unwrap_or_default();
                 (factor * value + offset).to_string()
+            }
+            (None, Some(Mapping::Enumeration(entries))) if p.kind == Kind::Integer => {
+                let item = p.text.trim();
+                entries.iter().find(|(s, _)| s == item).map_or_else(|| item.to_string(), |(_, t)| t.clone())
             }
             (None, Some(m)) if m.kind() == p.kind => {
                 let value = match p.kind {
@@ -736,7 +772,8 @@ fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Re
                     let kind = if p.kind == Kind::Boolean { "a Boolean" } else { "an Integer" };
                     Error::new(format!("{entry}: \"{}\" is not {kind}", p.text))
                 })?;
-                let mapped = m.entries().into_iter().find(|(s, _)| *s == value).map_or(value, |(_, t)| t);
+                let entries = m.entries().unwrap_or_default();
+                let mapped = entries.into_iter().find(|(s, _)| *s == value).map_or(value, |(_, t)| t);
                 if p.kind == Kind::Boolean {
                     (mapped != 0.0).to_string()
                 } else {
@@ -824,7 +861,12 @@ fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
             }
         }
         let one_transformation = |outer: &SsdConnection, inner: &SsdConnection, at: &str| -> Result<SsdConnection, Error> {
-            let has = |c: &SsdConnection| c.linear.is_some() || c.boolean_mapping.is_some() || c.integer_mapping.is_some();
+            let has = |c: &SsdConnection| {
+                c.linear.is_some()
+                    || c.boolean_mapping.is_some()
+                    || c.integer_mapping.is_some()
+                    || c.enumeration_mapping.is_some()
+            };
             if has(outer) && has(inner) {
                 return Err(Error::new(format!("{what}: {at}: transformations on both sides of a nested system's connector")));
             }
@@ -1007,7 +1049,12 @@ impl SystemSpec {
                 }
             };
             let at = format!("{what}: connection {se}.{sc} -> {ee}.{ec}");
-            let mapping = mapping_transformation(c.boolean_mapping.as_ref(), c.integer_mapping.as_ref(), &at)?;
+            let mapping = mapping_transformation(
+                c.boolean_mapping.as_ref(),
+                c.integer_mapping.as_ref(),
+                c.enumeration_mapping.as_ref(),
+                &at,
+            )?;
             if mapping.is_some() && linear.is_some() {
                 return Err(Error::new(format!("{at}: give one transformation, not two")));
             }

@@ -104,6 +104,48 @@ fn ssd_names(dir: &Path) -> Vec<String> {
 }
 
 /// What a connection with `linear` delivers for `value`.
+/// An enumeration's value by item name or by value.
+fn enumeration_value(text: &str, items: &[crate::fmu::Item]) -> Result<Value, String> {
+    let t = text.trim();
+    let by_value = t.parse::<i32>().ok().filter(|n| items.iter().any(|i| i.value == *n));
+    match items.iter().find(|i| i.name == t).map(|i| i.value).or(by_value) {
+        Some(n) => Ok(Value::Integer(n)),
+        None => {
+            let valid: Vec<String> = items.iter().map(|i| format!("{} ({})", i.name, i.value)).collect();
+            Err(format!("it is no item of the enumeration; the valid values are {}", valid.join(", ")))
+        }
+    }
+}
+
+/// An EnumerationMappingTransformation's entries as values: each source
+/// item goes to its entry's target, or else to the target item of the same
+/// name; a source item with neither is refused, since its value would mean
+/// nothing to the input.
+fn enumeration_entries(
+    by_name: &[(String, String)],
+    from: &[crate::fmu::Item],
+    to: &[crate::fmu::Item],
+) -> Result<Vec<(f64, f64)>, String> {
+    let names = |items: &[crate::fmu::Item]| items.iter().map(|i| i.name.as_str()).collect::<Vec<_>>().join(", ");
+    for (source, target) in by_name {
+        if !from.iter().any(|i| i.name == *source) {
+            return Err(format!("the output's enumeration has no item \"{source}\"; its items are {}", names(from)));
+        }
+        if !to.iter().any(|i| i.name == *target) {
+            return Err(format!("the input's enumeration has no item \"{target}\"; its items are {}", names(to)));
+        }
+    }
+    from.iter()
+        .map(|item| {
+            let target = by_name.iter().find(|(s, _)| *s == item.name).map_or(item.name.as_str(), |(_, t)| t.as_str());
+            let value = to.iter().find(|i| i.name == target).map(|i| i.value).ok_or_else(|| {
+                format!("the output's item \"{}\" has no entry, and the input's enumeration has no item of that name", item.name)
+            })?;
+            Ok((item.value as f64, value as f64))
+        })
+        .collect()
+}
+
 fn transformed(linear: Option<(f64, f64)>, value: f64) -> f64 {
     match linear {
         Some((factor, offset)) => factor * value + offset,
@@ -425,6 +467,7 @@ impl System {
                     let (wanted, name) = match m {
                         crate::spec::Mapping::Boolean(_) => (Kind::Boolean, "BooleanMappingTransformation"),
                         crate::spec::Mapping::Integer(_) => (Kind::Integer, "IntegerMappingTransformation"),
+                        crate::spec::Mapping::Enumeration(_) => (Kind::Integer, "EnumerationMappingTransformation"),
                     };
                     if out.kind() != wanted || inp.kind() != wanted {
                         return Err(Error::new(format!(
@@ -434,7 +477,23 @@ impl System {
                             inp.kind().as_str()
                         )));
                     }
-                    Some(m.entries())
+                    match (m.entries(), m) {
+                        (Some(entries), _) => Some(entries),
+                        (None, crate::spec::Mapping::Enumeration(by_name)) => {
+                            let items = |k: usize, v: &ScalarVariable, end: &str| {
+                                let md = &system.components[k].instance.fmu.description;
+                                md.items(v).map(<[_]>::to_vec).ok_or_else(|| {
+                                    Error::new(format!("{text}: an {name} needs Enumeration variables with a declared type; the {end} is not one"))
+                                })
+                            };
+                            let (from_items, to_items) = (items(from, out, "output")?, items(to, inp, "input")?);
+                            Some(
+                                enumeration_entries(by_name, &from_items, &to_items)
+                                    .map_err(|e| Error::new(format!("{text}: {e}")))?,
+                            )
+                        }
+                        (None, _) => unreachable!("only enumeration mappings need the FMUs"),
+                    }
                 }
             };
             let units = if conn.suppress_unit_conversion || out.kind() != Kind::Real {
@@ -555,9 +614,11 @@ impl System {
             )));
         }
         let (min, max) = v.bounds();
-        let value = Value::parse(text, v.kind(), min, max).map_err(|e| {
-            Error::new(format!("\"{text}\" is not a valid {} value for {component}.{var}: {e}", v.kind().as_str()))
-        })?;
+        let value = match md.items(v) {
+            Some(items) => enumeration_value(text, items),
+            None => Value::parse(text, v.kind(), min, max),
+        }
+        .map_err(|e| Error::new(format!("\"{text}\" is not a valid {} value for {component}.{var}: {e}", v.kind().as_str())))?;
         Ok(Binding { component: k, name: target.to_string(), vr: v.value_reference, value })
     }
 
