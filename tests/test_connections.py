@@ -422,3 +422,84 @@ def test_a_nested_system_is_flattened_with_its_connectors_bindings_and_transform
     broken = NESTED_SSD.replace('endElement="inner" endConnector="in"', 'endElement="inner" endConnector="missing"')
     ssd.write_text(broken)
     refused(master("run", ssd, check=False), "nested system inner's input missing feeds nothing inside")
+
+
+DICTIONARY_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssb="http://ssp-standard.org/SSP1/SystemStructureSignalDictionary" version="1.0" name="bus">
+  <ssd:System name="bus">
+    <ssd:Elements>
+      <ssd:Component name="source" source="gain.fmu"/>
+      <ssd:SignalDictionaryReference name="out" dictionary="signals">
+        <ssd:Connectors><ssd:Connector name="level" kind="inout"><ssc:Real/></ssd:Connector></ssd:Connectors>
+      </ssd:SignalDictionaryReference>
+      <ssd:SignalDictionaryReference name="in" dictionary="signals"/>
+      <ssd:Component name="near" source="gain.fmu"/>
+      <ssd:System name="inner">
+        <ssd:Elements>
+          <ssd:SignalDictionaryReference name="tap" dictionary="signals"/>
+          <ssd:Component name="far" source="gain.fmu"/>
+        </ssd:Elements>
+        <ssd:Connections>
+          <ssd:Connection startElement="tap" startConnector="level" endElement="far" endConnector="r">
+            <ssc:LinearTransformation factor="10"/>
+          </ssd:Connection>
+        </ssd:Connections>
+      </ssd:System>
+    </ssd:Elements>
+    <ssd:Connections>
+      {connections}
+    </ssd:Connections>
+    <ssd:SignalDictionaries>
+      {dictionary}
+    </ssd:SignalDictionaries>
+  </ssd:System>
+</ssd:SystemStructureDescription>
+"""
+
+BUS = """<ssd:Connection startElement="source" startConnector="y" endElement="out" endConnector="level"/>
+      <ssd:Connection startElement="in" startConnector="level" endElement="near" endConnector="r"/>"""
+
+ENTRIES_SSB = '<ssb:DictionaryEntry name="level"><ssc:Real/></ssb:DictionaryEntry><ssb:DictionaryEntry name="spare"><ssc:Real/></ssb:DictionaryEntry>'
+
+
+def dictionary_system(tmp_path, connections=BUS, dictionary=None):
+    shutil.copy(REPO / "target" / "test-fmus" / "gain.fmu", tmp_path / "gain.fmu")
+    if dictionary is None:
+        dictionary = f'<ssd:SignalDictionary name="signals"><ssb:SignalDictionary version="1.0">{ENTRIES_SSB}</ssb:SignalDictionary></ssd:SignalDictionary>'
+    path = tmp_path / "bus.ssd"
+    path.write_text(DICTIONARY_SSD.replace("{connections}", connections).replace("{dictionary}", dictionary))
+    return path
+
+
+def test_a_signal_dictionary_carries_each_entry_from_its_writer_to_every_reader(tmp_path):
+    (tmp_path / "signals.ssb").write_text('<?xml version="1.0" encoding="UTF-8"?>\n<ssb:SignalDictionary '
+                                          'xmlns:ssb="http://ssp-standard.org/SSP1/SystemStructureSignalDictionary" '
+                                          'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0">'
+                                          f'{ENTRIES_SSB}</ssb:SignalDictionary>\n')
+    for dictionary in [None, '<ssd:SignalDictionary name="signals" source="signals.ssb"/>']:
+        ssd = dictionary_system(tmp_path, dictionary=dictionary)
+        shown = master("inspect", ssd).stdout
+        # The nested system's reference finds the outer dictionary; its transformation stays.
+        assert "source.y -> near.r" in shown and "source.y -> inner.far.r (times 10, plus 0)" in shown, shown
+        out = tmp_path / "bus.csv"
+        master("run", ssd, "--stop-time", 0.03, "--step", 0.01, "--gauss-seidel", "--output", out)
+        r = read_csv(out)
+        np.testing.assert_allclose(r["source.y"][1:], 2)       # 2*(1 - 0)
+        np.testing.assert_allclose(r["near.y"][1:], 4)         # 2*2
+        np.testing.assert_allclose(r["inner.far.y"][1:], 40)   # 2*(10*2)
+        done = subprocess.run([str(REPO / "target" / "release" / "master"), "validate", str(ssd)], capture_output=True, text=True)
+        assert done.returncode == 0, done.stdout + done.stderr
+    for connections, dictionary, words in [
+        (BUS.replace('endConnector="level"', 'endConnector="height"', 1), None,
+         "reference out has no entry height; its dictionary's entries are level, spare"),
+        (BUS + '\n<ssd:Connection startElement="near" startConnector="y" endElement="in" endConnector="level"/>', None,
+         "signal dictionary entry level has more than one writer"),
+        (BUS.split("\n")[1], None, "signal dictionary entry level is read but nothing writes it"),
+        (BUS, '<ssd:SignalDictionary name="other"/>', 'names the dictionary "signals", which neither its system nor any enclosing one defines'),
+        (BUS.replace('<ssd:Connection startElement="source" startConnector="y" endElement="out"',
+                     '<ssd:Connection startElement="in" startConnector="spare" endElement="out"'), None,
+         "joins two signal dictionary connectors"),
+    ]:
+        refused(master("run", dictionary_system(tmp_path, connections, dictionary), check=False), words)

@@ -465,7 +465,8 @@ def test_a_linear_transformation_scales_and_offsets_a_connection(tmp_path):
         in result.stderr, result.stderr
     chain.write_text(text.replace(plain, scaled.replace("LinearTransformation", "EnumerationMappingTransformation")))
     result = master("run", chain, check=False)
-    assert result.returncode == 1 and "EnumerationMappingTransformation) are not supported" in result.stderr, result.stderr
+    assert result.returncode == 1 and "an EnumerationMappingTransformation maps Enumeration values, but the output is Real" \
+        in result.stderr, result.stderr
 
 
 def test_the_fmi_call_trace_and_the_log_file(tmp_path):

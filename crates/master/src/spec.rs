@@ -126,6 +126,7 @@ const SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 const SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
 const SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
 const SSM: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping";
+const SSB: &str = "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary";
 
 /// SSP elements this master reads.
 const READ: &[&str] = &[
@@ -150,6 +151,10 @@ const READ: &[&str] = &[
     "MapEntry",
     "ParameterMapping",
     "MappingEntry",
+    "SignalDictionaries",
+    "SignalDictionary",
+    "DictionaryEntry",
+    "SignalDictionaryReference",
     "DefaultExperiment",
     "Real",
     "Integer",
@@ -209,22 +214,24 @@ fn check_structure(xml: &str, what: &str, root: &str) -> Result<(), Error> {
                     if local != root {
                         return Err(Error::new(format!(
                             "{what} is not an SSP {}",
-                            if root == "ParameterSet" { "parameter set (.ssv)" } else { "system structure description" }
+                            match root {
+                                "ParameterSet" => "parameter set (.ssv)",
+                                "ParameterMapping" => "parameter mapping (.ssm)",
+                                "SignalDictionary" => "signal dictionary (.ssb)",
+                                _ => "system structure description",
+                            }
                         )));
                     }
                     seen_root = true;
                 }
                 let parent = stack.last().map(String::as_str).unwrap_or("");
-                if skipping.is_none() && [SSD, SSC, SSV, SSM].contains(&namespace.as_str()) {
+                if skipping.is_none() && [SSD, SSC, SSV, SSM, SSB].contains(&namespace.as_str()) {
                     let mapping_place = matches!(
                         (local.as_str(), parent),
                         ("ParameterMapping", "ParameterBinding" | "ParameterMapping" | "") | ("MappingEntry", "ParameterMapping")
                     );
                     if (namespace == SSM || local == "ParameterMapping") && !mapping_place {
                         return Err(Error::new(format!("{}: <{local}> does not belong here", at())));
-                    }
-                    if local.starts_with("SignalDictionar") {
-                        return Err(Error::new(format!("{}: signal dictionaries are not supported", at())));
                     }
                     let supported = [
                         "LinearTransformation",
@@ -296,6 +303,51 @@ struct SsdSystem {
     connections: Option<SsdConnections>,
     #[serde(rename = "ParameterBindings")]
     bindings: Option<SsdBindings>,
+    #[serde(rename = "SignalDictionaries")]
+    dictionaries: Option<SsdDictionaries>,
+}
+
+#[derive(Deserialize, Default)]
+struct SsdDictionaries {
+    #[serde(rename = "SignalDictionary", default)]
+    dictionaries: Vec<SsdDictionary>,
+}
+
+/// An ssd:SignalDictionary: an .ssb file, or an ssb:SignalDictionary inline.
+#[derive(Deserialize)]
+struct SsdDictionary {
+    #[serde(rename = "@name")]
+    name: Option<String>,
+    #[serde(rename = "@source")]
+    source: Option<String>,
+    #[serde(rename = "@type")]
+    kind: Option<String>,
+    #[serde(rename = "SignalDictionary")]
+    inline: Option<SsbDictionary>,
+}
+
+#[derive(Deserialize)]
+struct SsbDictionary {
+    #[serde(rename = "DictionaryEntry", default)]
+    entries: Vec<SsbEntry>,
+}
+
+#[derive(Deserialize)]
+struct SsbEntry {
+    #[serde(rename = "@name")]
+    name: String,
+}
+
+/// An ssd:SignalDictionaryReference; once flattened, `resolved` holds the
+/// dictionary it names (an id unique in the whole system) and its entries.
+#[derive(Deserialize)]
+struct SsdReference {
+    #[serde(rename = "@name")]
+    name: Option<String>,
+    #[serde(rename = "@dictionary")]
+    dictionary: Option<String>,
+    #[serde(skip)]
+    resolved: Option<(String, Vec<String>)>,
 }
 
 #[derive(Deserialize, Default)]
@@ -318,6 +370,8 @@ struct SsdElements {
     components: Vec<SsdComponent>,
     #[serde(rename = "System", default)]
     systems: Vec<SsdSystem>,
+    #[serde(rename = "SignalDictionaryReference", default)]
+    references: Vec<SsdReference>,
 }
 
 #[derive(Deserialize)]
@@ -801,13 +855,14 @@ fn apply_mapping(mapping: &SsmMapping, from: Vec<ParameterSpec>, at: &str) -> Re
 /// with the prefix `sub.`, their parameter connectors become connectors
 /// `sub.name` of this system, and every connection through one of their
 /// input or output connectors is rewritten to run between components.
-fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
+fn flatten(mut system: SsdSystem, base: &Path, what: &str, files: &mut Vec<PathBuf>) -> Result<SsdSystem, Error> {
+    let dictionaries = read_dictionaries(system.dictionaries.take(), base, what, files)?;
     let mut elements = system.elements.take().unwrap_or_default();
     let mut connections = system.connections.take().map(|c| c.connections).unwrap_or_default();
     let mut bindings = system.bindings.take().map(|b| b.bindings).unwrap_or_default();
     let mut connectors = system.connectors.take().map(|c| c.connectors).unwrap_or_default();
     for sub in std::mem::take(&mut elements.systems) {
-        let sub = flatten(sub, what)?;
+        let sub = flatten(sub, base, what, files)?;
         let name = sub.name.clone();
         if name.is_empty() {
             return Err(Error::new(format!("{what}: a nested System has no name")));
@@ -820,6 +875,11 @@ fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
         for mut c in sub_elements.components {
             c.name = c.name.map(|n| qualified(&n));
             elements.components.push(c);
+        }
+        for mut r in sub_elements.references {
+            r.name = r.name.map(|n| qualified(&n));
+            r.resolved = r.resolved.map(|(id, entries)| (qualified(&id), entries));
+            elements.references.push(r);
         }
         for mut b in sub.bindings.map(|b| b.bindings).unwrap_or_default() {
             b.prefix = qualified(&b.prefix);
@@ -860,20 +920,6 @@ fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
                 }
             }
         }
-        let one_transformation = |outer: &SsdConnection, inner: &SsdConnection, at: &str| -> Result<SsdConnection, Error> {
-            let has = |c: &SsdConnection| {
-                c.linear.is_some()
-                    || c.boolean_mapping.is_some()
-                    || c.integer_mapping.is_some()
-                    || c.enumeration_mapping.is_some()
-            };
-            if has(outer) && has(inner) {
-                return Err(Error::new(format!("{what}: {at}: transformations on both sides of a nested system's connector")));
-            }
-            let mut joined = if has(inner) { inner.clone() } else { outer.clone() };
-            joined.suppress_unit_conversion = outer.suppress_unit_conversion.clone().or(inner.suppress_unit_conversion.clone());
-            Ok(joined)
-        };
         let mut rewritten = Vec::new();
         for c in connections {
             let into = c.end_element.as_deref() == Some(name.as_str());
@@ -896,7 +942,7 @@ fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
                 let inner = fed_by.iter().find(|(n, _)| *n == sc).map(|(_, i)| i).ok_or_else(|| {
                     Error::new(format!("{what}: {at}: nested system {name} has no output {sc} fed from inside"))
                 })?;
-                source = one_transformation(&c, inner, &at)?;
+                source = joined(&c, inner, &format!("{what}: {at}"))?;
                 source.start_element = inner.start_element.clone();
                 source.start_connector = inner.start_connector.clone();
                 source.end_element = c.end_element.clone();
@@ -909,12 +955,12 @@ fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
                     return Err(Error::new(format!("{what}: {at}: nested system {name}'s input {ec} feeds nothing inside")));
                 }
                 for inner in targets {
-                    let mut joined = one_transformation(&source, inner, &at)?;
-                    joined.start_element = source.start_element.clone();
-                    joined.start_connector = source.start_connector.clone();
-                    joined.end_element = inner.end_element.clone();
-                    joined.end_connector = inner.end_connector.clone();
-                    rewritten.push(joined);
+                    let mut through = joined(&source, inner, &format!("{what}: {at}"))?;
+                    through.start_element = source.start_element.clone();
+                    through.start_connector = source.start_connector.clone();
+                    through.end_element = inner.end_element.clone();
+                    through.end_connector = inner.end_connector.clone();
+                    rewritten.push(through);
                 }
             } else {
                 rewritten.push(source);
@@ -922,11 +968,136 @@ fn flatten(mut system: SsdSystem, what: &str) -> Result<SsdSystem, Error> {
         }
         connections = rewritten;
     }
+    // This system's dictionaries serve the references within it that no
+    // inner system's dictionary of that name served (SSP: lookup goes outwards).
+    for r in elements.references.iter_mut().filter(|r| r.resolved.is_none()) {
+        if let Some((name, entries)) = dictionaries.iter().find(|(n, _)| Some(n) == r.dictionary.as_ref()) {
+            r.resolved = Some((name.clone(), entries.clone()));
+        }
+    }
     system.elements = Some(elements);
     system.connections = Some(SsdConnections { connections });
     system.bindings = Some(SsdBindings { bindings });
     system.connectors = Some(SsdConnectors { connectors });
     Ok(system)
+}
+
+/// Two connections joined end to start through a connector (of a nested
+/// system or a signal dictionary): at most one of them may transform.
+fn joined(outer: &SsdConnection, inner: &SsdConnection, at: &str) -> Result<SsdConnection, Error> {
+    let has = |c: &SsdConnection| {
+        c.linear.is_some() || c.boolean_mapping.is_some() || c.integer_mapping.is_some() || c.enumeration_mapping.is_some()
+    };
+    if has(outer) && has(inner) {
+        return Err(Error::new(format!("{at}: transformations on both sides of a connector")));
+    }
+    let mut joined = if has(inner) { inner.clone() } else { outer.clone() };
+    joined.suppress_unit_conversion = outer.suppress_unit_conversion.clone().or(inner.suppress_unit_conversion.clone());
+    Ok(joined)
+}
+
+/// A system's signal dictionaries: each name with its entries' names.
+fn read_dictionaries(
+    dictionaries: Option<SsdDictionaries>,
+    base: &Path,
+    what: &str,
+    files: &mut Vec<PathBuf>,
+) -> Result<Vec<(String, Vec<String>)>, Error> {
+    let mut out: Vec<(String, Vec<String>)> = Vec::new();
+    for d in dictionaries.map(|d| d.dictionaries).unwrap_or_default() {
+        let name = d.name.ok_or_else(|| Error::new(format!("{what}: a SignalDictionary has no name")))?;
+        if let Some(t) = d.kind.filter(|t| t != "application/x-ssp-signal-dictionary") {
+            return Err(Error::new(format!("{what}: signal dictionary {name} of type {t} is not supported")));
+        }
+        let dictionary: SsbDictionary = match (d.source, d.inline) {
+            (Some(file), None) => {
+                let role = format!("signal dictionary {name}");
+                let (text, origin) = read_file_of(base, &file, what, &role, files, "SignalDictionary")?;
+                deserialize(&text, &origin)?
+            }
+            (None, Some(inline)) => inline,
+            (Some(_), Some(_)) => {
+                return Err(Error::new(format!("{what}: signal dictionary {name} has both a source and inline entries")))
+            }
+            (None, None) => SsbDictionary { entries: vec![] },
+        };
+        if out.iter().any(|(n, _)| *n == name) {
+            return Err(Error::new(format!("{what}: two signal dictionaries of one system are named {name}")));
+        }
+        out.push((name, dictionary.entries.into_iter().map(|e| e.name).collect()));
+    }
+    Ok(out)
+}
+
+/// SSP §5.3.5: every reference to a dictionary shares its entries. Each
+/// connection that reads an entry (from a reference's connector) becomes
+/// one from the entry's single writer (the connection into a reference's
+/// connector of that name), with the transformation of either.
+fn resolve_dictionaries(system: &mut SsdSystem, what: &str) -> Result<(), Error> {
+    let elements = system.elements.as_mut().expect("flattened");
+    let mut references: Vec<(String, String, Vec<String>)> = Vec::new();
+    for r in std::mem::take(&mut elements.references) {
+        let name = r.name.ok_or_else(|| Error::new(format!("{what}: a SignalDictionaryReference has no name")))?;
+        let dictionary = r.dictionary.unwrap_or_default();
+        let (id, entries) = r.resolved.ok_or_else(|| {
+            Error::new(format!(
+                "{what}: signal dictionary reference {name} names the dictionary \"{dictionary}\", which neither its \
+                 system nor any enclosing one defines"
+            ))
+        })?;
+        if elements.components.iter().any(|c| c.name.as_deref() == Some(name.as_str()))
+            || references.iter().any(|(n, ..)| *n == name)
+        {
+            return Err(Error::new(format!("{what}: two elements are named {name}")));
+        }
+        references.push((name, id, entries));
+    }
+    if references.is_empty() {
+        return Ok(());
+    }
+    let entry_of = |element: &Option<String>, connector: &Option<String>| -> Result<Option<(String, String)>, Error> {
+        let Some((name, id, entries)) = references.iter().find(|(n, ..)| Some(n) == element.as_ref()) else { return Ok(None) };
+        let connector = connector.clone().unwrap_or_default();
+        if !entries.contains(&connector) {
+            return Err(Error::new(format!(
+                "{what}: signal dictionary reference {name} has no entry {connector}; its dictionary's entries are {}",
+                if entries.is_empty() { "none".to_string() } else { entries.join(", ") }
+            )));
+        }
+        Ok(Some((id.clone(), connector)))
+    };
+    let connections = system.connections.take().map(|c| c.connections).unwrap_or_default();
+    let (mut kept, mut writers, mut readers) = (Vec::new(), Vec::new(), Vec::new());
+    for c in connections {
+        match (entry_of(&c.start_element, &c.start_connector)?, entry_of(&c.end_element, &c.end_connector)?) {
+            (None, None) => kept.push(c),
+            (Some(_), Some(_)) => {
+                return Err(Error::new(format!(
+                    "{what}: a connection joins two signal dictionary connectors ({} and {})",
+                    c.start_element.unwrap_or_default(),
+                    c.end_element.unwrap_or_default()
+                )))
+            }
+            (None, Some(entry)) => writers.push((entry, c)),
+            (Some(entry), None) => readers.push((entry, c)),
+        }
+    }
+    for (entry, reader) in &readers {
+        let mut from = writers.iter().filter(|(e, _)| e == entry).map(|(_, w)| w);
+        let at = format!("{what}: signal dictionary entry {}", entry.1);
+        let writer = from.next().ok_or_else(|| Error::new(format!("{at} is read but nothing writes it")))?;
+        if from.next().is_some() {
+            return Err(Error::new(format!("{at} has more than one writer")));
+        }
+        let mut through = joined(writer, reader, &at)?;
+        through.start_element = writer.start_element.clone();
+        through.start_connector = writer.start_connector.clone();
+        through.end_element = reader.end_element.clone();
+        through.end_connector = reader.end_connector.clone();
+        kept.push(through);
+    }
+    system.connections = Some(SsdConnections { connections: kept });
+    Ok(())
 }
 
 /// The component a qualified `component.variable` names, by the longest
@@ -945,8 +1116,11 @@ impl SystemSpec {
     pub fn from_ssd(xml: &str, base: &Path, what: &str) -> Result<SystemSpec, Error> {
         check_structure(xml, what, "SystemStructureDescription")?;
         let mut ssd: Ssd = deserialize(xml, what)?;
-        ssd.system = flatten(ssd.system, what)?;
-        let mut spec = SystemSpec { name: if ssd.name.is_empty() { ssd.system.name } else { ssd.name }, ..Default::default() };
+        let mut files = Vec::new();
+        ssd.system = flatten(ssd.system, base, what, &mut files)?;
+        resolve_dictionaries(&mut ssd.system, what)?;
+        let mut spec =
+            SystemSpec { name: if ssd.name.is_empty() { ssd.system.name } else { ssd.name }, files, ..Default::default() };
         for c in ssd.system.connectors.map(|c| c.connectors).unwrap_or_default() {
             let name = c.name.ok_or_else(|| Error::new(format!("{what}: a system Connector has no name")))?;
             let kind = c.kind.unwrap_or_default();

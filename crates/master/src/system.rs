@@ -470,9 +470,12 @@ impl System {
                         crate::spec::Mapping::Enumeration(_) => (Kind::Integer, "EnumerationMappingTransformation"),
                     };
                     if out.kind() != wanted || inp.kind() != wanted {
+                        let (article, values) = match m {
+                            crate::spec::Mapping::Enumeration(_) => ("an", "Enumeration"),
+                            _ => ("a", wanted.as_str()),
+                        };
                         return Err(Error::new(format!(
-                            "{text}: a {name} maps {} values, but the output is {} and the input {}",
-                            wanted.as_str(),
+                            "{text}: {article} {name} maps {values} values, but the output is {} and the input {}",
                             out.kind().as_str(),
                             inp.kind().as_str()
                         )));
