@@ -76,7 +76,16 @@ fn units_used<M>(table: &[Variable<M>]) -> Vec<&str> {
 /// fmi2Instantiate.
 pub fn guid<M: Model>(model: &M) -> String {
     static KNOWN: Mutex<Vec<(TypeId, String)>> = Mutex::new(Vec::new());
-    let compute = || format!("{{{}}}", uuid::Uuid::new_v5(&uuid::Uuid::NAMESPACE_OID, &render(model, GUID_PLACEHOLDER)));
+    // UUID v5 (RFC 4122 §4.3): SHA-1 of the namespace and the name.
+    let compute = || {
+        use sha1::Digest;
+        let mut hash = sha1::Sha1::new();
+        hash.update(uuid::Uuid::NAMESPACE_OID.as_bytes());
+        hash.update(render(model, GUID_PLACEHOLDER));
+        let digest: [u8; 20] = hash.finalize().into();
+        let bytes: [u8; 16] = digest[..16].try_into().expect("20 bytes");
+        format!("{{{}}}", uuid::Builder::from_sha1_bytes(bytes).into_uuid())
+    };
     if !M::DESCRIPTION_IS_STATIC {
         return compute();
     }

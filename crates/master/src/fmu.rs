@@ -554,36 +554,51 @@ pub struct Library {
 /// and loaded segments all lie within the file, before dlopen maps it: a
 /// truncated library would otherwise fault (SIGBUS) inside the loader.
 pub fn check_elf(path: &Path) -> Result<(), Error> {
+    use std::os::unix::fs::FileExt;
     let what = path.display();
-    let bytes = std::fs::read(path).map_err(|e| Error::new(format!("cannot read {what}: {e}")))?;
-    let size = bytes.len() as u64;
-    let field = |at: usize, width: usize| -> Option<u64> {
+    let cannot = |e: std::io::Error| Error::new(format!("cannot read {what}: {e}"));
+    // Only the headers are read: reading the whole library into fresh
+    // memory cost a page fault per 4 KiB, most of the rig's start-up.
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    let size = file.metadata().map_err(cannot)?.len();
+    let read_at = |offset: u64, length: usize| -> Result<Vec<u8>, Error> {
+        let mut bytes = vec![0; length];
+        file.read_exact_at(&mut bytes, offset).map_err(cannot)?;
+        Ok(bytes)
+    };
+    let bad = |why: &str| Error::new(format!("{what} is not a loadable linux64 library: {why}"));
+    let header = read_at(0, 64.min(size as usize))?;
+    let field = |bytes: &[u8], at: usize, width: usize| -> Option<u64> {
         let b = bytes.get(at..at + width)?;
         Some(b.iter().rev().fold(0u64, |v, &x| (v << 8) | x as u64))
     };
-    let bad = |why: &str| Error::new(format!("{what} is not a loadable linux64 library: {why}"));
-    if bytes.get(..4) != Some(b"\x7fELF") {
+    if header.get(..4) != Some(b"\x7fELF") {
         return Err(bad("no ELF header"));
     }
-    if bytes.get(4) != Some(&2) || bytes.get(5) != Some(&1) {
+    if header.get(4) != Some(&2) || header.get(5) != Some(&1) {
         return Err(bad("not 64-bit little-endian"));
     }
-    if field(16, 2) != Some(3) || field(18, 2) != Some(62) {
+    if field(&header, 16, 2) != Some(3) || field(&header, 18, 2) != Some(62) {
         return Err(bad("not an x86-64 shared object"));
     }
-    let header = |offset: usize, count: usize, size_at: usize| -> Option<(u64, u64, u64)> {
-        Some((field(offset, 8)?, field(count, 2)?, field(size_at, 2)?))
+    let table = |offset: usize, count: usize, size_at: usize| -> Option<(u64, u64, u64)> {
+        Some((field(&header, offset, 8)?, field(&header, count, 2)?, field(&header, size_at, 2)?))
     };
-    let (phoff, phnum, phentsize) = header(32, 56, 54).ok_or_else(|| bad("truncated header"))?;
-    let (shoff, shnum, shentsize) = header(40, 60, 58).ok_or_else(|| bad("truncated header"))?;
+    let (phoff, phnum, phentsize) = table(32, 56, 54).ok_or_else(|| bad("truncated header"))?;
+    let (shoff, shnum, shentsize) = table(40, 60, 58).ok_or_else(|| bad("truncated header"))?;
     for (offset, count, entry, kind) in [(phoff, phnum, phentsize, "program"), (shoff, shnum, shentsize, "section")] {
         if offset.checked_add(count * entry).is_none_or(|end| end > size) {
             return Err(bad(&format!("its {kind} headers lie past the end of the file ({size} bytes): truncated?")));
         }
     }
+    if phentsize != 56 && phnum > 0 {
+        return Err(bad(&format!("its program header entries are {phentsize} bytes, not ELF64's 56")));
+    }
+    let program = read_at(phoff, (phnum * phentsize) as usize)?;
     for k in 0..phnum {
-        let at = (phoff + k * phentsize) as usize;
-        let (offset, file_size) = (field(at + 8, 8).unwrap_or(u64::MAX), field(at + 32, 8).unwrap_or(u64::MAX));
+        let at = (k * phentsize) as usize;
+        let (offset, file_size) =
+            (field(&program, at + 8, 8).unwrap_or(u64::MAX), field(&program, at + 32, 8).unwrap_or(u64::MAX));
         if offset.checked_add(file_size).is_none_or(|end| end > size) {
             return Err(bad(&format!("segment {k} lies past the end of the file ({size} bytes): truncated?")));
         }
