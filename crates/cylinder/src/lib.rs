@@ -340,8 +340,8 @@ impl Cylinder {
     fn chambers_polytropic(&mut self, x_old: f64, dt: f64, rt: f64) {
         let p = self.params;
         // 2. Polytropic compression by the volume change.
-        self.p_a = (self.p_a * (p.volume_a(x_old) / p.volume_a(self.x)).powf(p.alpha)).max(P_FLOOR);
-        self.p_b = (self.p_b * (p.volume_b(x_old) / p.volume_b(self.x)).powf(p.alpha)).max(P_FLOOR);
+        self.p_a = (self.p_a * ratio_power(p.volume_a(x_old) / p.volume_a(self.x), p.alpha)).max(P_FLOOR);
+        self.p_b = (self.p_b * ratio_power(p.volume_b(x_old) / p.volume_b(self.x), p.alpha)).max(P_FLOOR);
         // 3. Exchange through the ports, exactly, at the new volumes; last, so
         //    that the reported pressure is the port's.
         let exchange = |pressure: f64, port: Port, volume: f64| {
@@ -380,6 +380,20 @@ impl Cylinder {
     }
 }
 
+/// r^n for a volume ratio r. A sub-step changes a volume by far less than
+/// 0.1 %, where the binomial series to the fifth power is exact to
+/// rounding (the next term is below 1e-17 relative) at a tenth of powf's
+/// cost; powf takes the rest.
+pub fn ratio_power(r: f64, n: f64) -> f64 {
+    // Exact: r lies within [0.5, 2] here (Sterbenz).
+    let d = r - 1.0;
+    if d.abs() >= 1e-3 {
+        return r.powf(n);
+    }
+    let term = |k: f64, inner: f64| 1.0 + d * (n - k) / (k + 1.0) * inner;
+    term(0.0, term(1.0, term(2.0, term(3.0, term(4.0, 1.0)))))
+}
+
 /// One chamber of the energy model: pressure, mass and temperature, kept
 /// consistent (p·V = m·R·T) after every part of a sub-step.
 #[derive(Debug, Clone, Copy)]
@@ -410,7 +424,7 @@ impl Chamber {
         let Chamber { mut p, m, mut t } = self;
         // Isentropic compression: p·V^κ constant; the gas does (p0·V0 − p1·V1)/(κ − 1) of work.
         if v1 != v0 {
-            let p1 = p * (v0 / v1).powf(kappa);
+            let p1 = p * ratio_power(v0 / v1, kappa);
             balance.work[k] += (p * v0 - p1 * v1) / (kappa - 1.0);
             p = p1;
             t = p * v1 / (m * r);

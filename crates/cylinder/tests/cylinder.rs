@@ -184,3 +184,15 @@ fn a_heated_closed_chamber_relaxes_to_the_wall_with_its_time_constant() {
     assert!(worst < 0.05, "{worst} K off the exponential");
     assert!(tau > 0.1 && tau < 2.0, "the wall's time constant is of the order DESIGN gives (about 0.6 s): {tau}");
 }
+
+#[test]
+fn the_volume_ratio_power_matches_powf_to_rounding() {
+    for n in [1.0, 1.2, 1.4, 1.67] {
+        for k in -1000..=1000 {
+            let r = 1.0 + k as f64 * 0.999e-6;
+            let (fast, exact) = (cylinder::ratio_power(r, n), r.powf(n));
+            assert!((fast - exact).abs() <= 2.0 * f64::EPSILON * exact, "{r}^{n}: {fast} against {exact}");
+        }
+        assert_eq!(cylinder::ratio_power(1.5, n), 1.5f64.powf(n));
+    }
+}
