@@ -447,8 +447,8 @@ impl ModelDescription {
 
     /// Every break of FMI 2.0's rules for the variables (§2.2.7) that needs
     /// no schema: unique names, one type element each, known causality,
-    /// variability and initial, their allowed combinations, and where a
-    /// start value must or must not be.
+    /// variability and initial, their allowed combinations, where a start
+    /// value must or must not be, and aliases that start alike.
     pub fn problems(&self) -> Vec<String> {
         const CAUSALITIES: [&str; 6] = ["parameter", "calculatedParameter", "input", "output", "local", "independent"];
         const VARIABILITIES: [&str; 5] = ["constant", "fixed", "tunable", "discrete", "continuous"];
@@ -533,7 +533,30 @@ impl ModelDescription {
         if independents > 1 {
             problems.push(format!("{independents} variables have causality \"independent\"; FMI 2.0 allows at most one"));
         }
+        problems.extend(self.alias_problems());
         problems
+    }
+
+    /// Variables of one value reference and base type are aliases, with
+    /// identical values (FMI 2.0 §2.2.7), so they cannot start differently.
+    fn alias_problems(&self) -> Vec<String> {
+        let mut sets: std::collections::BTreeMap<(u32, &str), Vec<&ScalarVariable>> = Default::default();
+        for v in &self.model_variables.variables {
+            sets.entry((v.value_reference, v.kind().as_str())).or_default().push(v);
+        }
+        sets.iter()
+            .filter_map(|((vr, kind), members)| {
+                let starts: std::collections::BTreeSet<&str> = members.iter().filter_map(|v| v.start()).collect();
+                (starts.len() > 1).then(|| {
+                    let names: Vec<String> = members.iter().map(|v| format!("\"{}\"", v.name)).collect();
+                    format!(
+                        "{} share {kind} value reference {vr}, so they are aliases, but their start values differ ({})",
+                        names.join(", "),
+                        starts.into_iter().collect::<Vec<_>>().join(", ")
+                    )
+                })
+            })
+            .collect()
     }
 
     pub fn with_causality<'a>(&'a self, causality: &'a str) -> impl Iterator<Item = &'a ScalarVariable> + 'a {

@@ -1,9 +1,9 @@
 //! The modelDescription rules beyond the schema that fmpy.validation
 //! checks, and the few more FMI 2.0 states plainly: units and display
 //! units defined, declared types defined, the ModelStructure complete and
-//! consistent, names legal under their convention, aliases that agree, and
+//! consistent, names legal under their convention, and
 //! a modelIdentifier that is a C name. The variable rules the master checks
-//! on every load (`ModelDescription::problems`) come first.
+//! on every load (`ModelDescription::problems`, aliases included) come first.
 
 use std::collections::{BTreeSet, HashMap};
 
@@ -95,8 +95,6 @@ struct Attributes {
     display_unit: Option<String>,
     #[serde(rename = "@derivative")]
     derivative: Option<String>,
-    #[serde(rename = "@start")]
-    start: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -159,7 +157,6 @@ pub fn problems(xml: &str) -> Vec<String> {
     problems.extend(identifier_problems(&description));
     problems.extend(name_problems(&detail));
     problems.extend(unit_and_type_problems(&detail));
-    problems.extend(alias_problems(&description, &detail));
     problems.extend(structure_problems(&description, &detail));
     problems
 }
@@ -249,35 +246,6 @@ fn unit_and_type_problems(detail: &Detail) -> Vec<String> {
         let display = a.display_unit.as_deref().or(declared.and_then(|d| d.display_unit.as_deref()));
         check_units(&mut problems, owner, unit, display);
     }
-    problems
-}
-
-/// Variables of one value reference and base type are aliases, with
-/// identical values (FMI 2.0 §2.2.7), so they cannot start differently.
-fn alias_problems(description: &ModelDescription, detail: &Detail) -> Vec<String> {
-    // (value reference, type) -> the (name, start) of each alias.
-    type Aliases<'a> = HashMap<(u32, &'a str), Vec<(&'a str, Option<&'a str>)>>;
-    let mut sets = Aliases::new();
-    for (v, d) in description.model_variables.variables.iter().zip(&detail.variables.variables) {
-        sets.entry((v.value_reference, v.kind().as_str()))
-            .or_default()
-            .push((v.name.as_str(), d.typed().and_then(|(_, a)| a.start.as_deref())));
-    }
-    let mut problems: Vec<String> = sets
-        .iter()
-        .filter_map(|((vr, kind), members)| {
-            let starts: BTreeSet<&str> = members.iter().filter_map(|(_, s)| *s).collect();
-            (starts.len() > 1).then(|| {
-                let names: Vec<String> = members.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-                format!(
-                    "{} share {kind} value reference {vr}, so they are aliases, but their start values differ ({})",
-                    names.join(", "),
-                    starts.into_iter().collect::<Vec<_>>().join(", ")
-                )
-            })
-        })
-        .collect();
-    problems.sort();
     problems
 }
 
