@@ -166,8 +166,10 @@ const READ: &[&str] = &[
     "Unit",
     "BaseUnit",
 ];
-/// SSP elements that do not change what runs, skipped with their content.
+/// SSP elements that do not change what runs, skipped with their content
+/// (enumeration types come from the FMUs' own declarations).
 const IGNORED: &[&str] = &[
+    "Enumerations",
     "Annotations",
     "Annotation",
     "ElementGeometry",

@@ -103,7 +103,6 @@ fn ssd_names(dir: &Path) -> Vec<String> {
     names
 }
 
-/// What a connection with `linear` delivers for `value`.
 /// An enumeration's value by item name or by value.
 fn enumeration_value(text: &str, items: &[crate::fmu::Item]) -> Result<Value, String> {
     let t = text.trim();
@@ -146,6 +145,7 @@ fn enumeration_entries(
         .collect()
 }
 
+/// What a connection with `linear` delivers for `value`.
 fn transformed(linear: Option<(f64, f64)>, value: f64) -> f64 {
     match linear {
         Some((factor, offset)) => factor * value + offset,
