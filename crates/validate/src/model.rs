@@ -385,6 +385,9 @@ mod tests {
     #[test]
     fn a_consistent_description_has_no_problems() {
         assert_eq!(problems(&description(FINE_VARIABLES, FINE_STRUCTURE)), Vec::<String>::new());
+        let annotated = FINE_VARIABLES
+            .replace(r#"<Real start="0"/>"#, r#"<Real start="0"/><Annotations><Tool name="t"><x/></Tool></Annotations>"#);
+        assert_eq!(problems(&description(&annotated, FINE_STRUCTURE)), Vec::<String>::new());
     }
 
     #[test]
