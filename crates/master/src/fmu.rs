@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::archive::{unpack, Budget, Unpacked};
-use crate::value::Kind;
+use crate::value::{xml_boolean, Kind};
 use crate::Error;
 
 // ----- modelDescription ----------------------------------------------------
@@ -55,12 +55,9 @@ fn parsed<T: std::str::FromStr>(attrs: &Attributes, name: &str, element: &str) -
 }
 
 fn boolean(attrs: &Attributes, name: &str, element: &str) -> Result<Option<bool>, String> {
-    match attribute(attrs, name).map(str::trim) {
-        None => Ok(None),
-        Some("true" | "1") => Ok(Some(true)),
-        Some("false" | "0") => Ok(Some(false)),
-        Some(other) => Err(format!("<{element}>: {name} \"{other}\" is not true or false")),
-    }
+    attribute(attrs, name)
+        .map(|text| xml_boolean(text).ok_or_else(|| format!("<{element}>: {name} \"{}\" is not true or false", text.trim())))
+        .transpose()
 }
 
 /// Takes one element of a modelDescription, by where it stands.
@@ -414,21 +411,20 @@ impl ModelDescription {
         let mut variables_seen = false;
         loop {
             let event = reader.read_event().map_err(|e| format!("invalid XML at byte {}: {e}", reader.error_position()))?;
-            match event {
-                quick_xml::events::Event::Start(e) => {
-                    variables_seen |= path.len() == 1 && e.local_name().as_ref() == "ModelVariables";
-                    read_element(&e, &path, &mut md)?;
-                    path.push(e.local_name().as_ref().to_string());
-                }
-                quick_xml::events::Event::Empty(e) => {
-                    variables_seen |= path.len() == 1 && e.local_name().as_ref() == "ModelVariables";
-                    read_element(&e, &path, &mut md)?
-                }
+            let (e, opens) = match event {
+                quick_xml::events::Event::Start(e) => (e, true),
+                quick_xml::events::Event::Empty(e) => (e, false),
                 quick_xml::events::Event::End(_) => {
                     path.pop();
+                    continue;
                 }
                 quick_xml::events::Event::Eof => break,
-                _ => {}
+                _ => continue,
+            };
+            variables_seen |= path.len() == 1 && e.local_name().as_ref() == "ModelVariables";
+            read_element(&e, &path, &mut md)?;
+            if opens {
+                path.push(e.local_name().as_ref().to_string());
             }
         }
         if !path.is_empty() {

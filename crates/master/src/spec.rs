@@ -14,7 +14,7 @@ use std::path::{Component as PathPart, Path, PathBuf};
 use quick_xml::events::Event;
 use serde::Deserialize;
 
-use crate::value::Kind;
+use crate::value::{xml_boolean, Kind};
 use crate::Error;
 
 /// The annotation type this master reads.
@@ -615,15 +615,6 @@ pub fn inside(base: &Path, named: &str, what: &str) -> Result<PathBuf, Error> {
     Ok(base.join(path))
 }
 
-/// An xs:boolean.
-fn xml_boolean(text: &str) -> Option<bool> {
-    match text.trim() {
-        "true" | "1" => Some(true),
-        "false" | "0" => Some(false),
-        _ => None,
-    }
-}
-
 /// A `suppressUnitConversion` attribute; `at` names its element.
 fn suppress_unit_conversion(attribute: Option<&str>, at: &str) -> Result<bool, Error> {
     match attribute {
@@ -944,11 +935,7 @@ fn flatten(mut system: SsdSystem, base: &Path, what: &str, files: &mut Vec<PathB
                 let inner = fed_by.iter().find(|(n, _)| *n == sc).map(|(_, i)| i).ok_or_else(|| {
                     Error::new(format!("{what}: {at}: nested system {name} has no output {sc} fed from inside"))
                 })?;
-                source = joined(&c, inner, &format!("{what}: {at}"))?;
-                source.start_element = inner.start_element.clone();
-                source.start_connector = inner.start_connector.clone();
-                source.end_element = c.end_element.clone();
-                source.end_connector = c.end_connector.clone();
+                source = running(joined(&c, inner, &format!("{what}: {at}"))?, inner, &c);
             }
             if into {
                 let ec = c.end_connector.clone().unwrap_or_default();
@@ -957,12 +944,7 @@ fn flatten(mut system: SsdSystem, base: &Path, what: &str, files: &mut Vec<PathB
                     return Err(Error::new(format!("{what}: {at}: nested system {name}'s input {ec} feeds nothing inside")));
                 }
                 for inner in targets {
-                    let mut through = joined(&source, inner, &format!("{what}: {at}"))?;
-                    through.start_element = source.start_element.clone();
-                    through.start_connector = source.start_connector.clone();
-                    through.end_element = inner.end_element.clone();
-                    through.end_connector = inner.end_connector.clone();
-                    rewritten.push(through);
+                    rewritten.push(running(joined(&source, inner, &format!("{what}: {at}"))?, &source, inner));
                 }
             } else {
                 rewritten.push(source);
@@ -996,6 +978,15 @@ fn joined(outer: &SsdConnection, inner: &SsdConnection, at: &str) -> Result<SsdC
     let mut joined = if has(inner) { inner.clone() } else { outer.clone() };
     joined.suppress_unit_conversion = outer.suppress_unit_conversion.clone().or(inner.suppress_unit_conversion.clone());
     Ok(joined)
+}
+
+/// `c` (its transformation) running from `from`'s start to `to`'s end.
+fn running(mut c: SsdConnection, from: &SsdConnection, to: &SsdConnection) -> SsdConnection {
+    c.start_element = from.start_element.clone();
+    c.start_connector = from.start_connector.clone();
+    c.end_element = to.end_element.clone();
+    c.end_connector = to.end_connector.clone();
+    c
 }
 
 /// A system's signal dictionaries: each name with its entries' names.
@@ -1091,12 +1082,7 @@ fn resolve_dictionaries(system: &mut SsdSystem, what: &str) -> Result<(), Error>
         if from.next().is_some() {
             return Err(Error::new(format!("{at} has more than one writer")));
         }
-        let mut through = joined(writer, reader, &at)?;
-        through.start_element = writer.start_element.clone();
-        through.start_connector = writer.start_connector.clone();
-        through.end_element = reader.end_element.clone();
-        through.end_connector = reader.end_connector.clone();
-        kept.push(through);
+        kept.push(running(joined(writer, reader, &at)?, writer, reader));
     }
     system.connections = Some(SsdConnections { connections: kept });
     Ok(())

@@ -480,9 +480,8 @@ impl System {
                             inp.kind().as_str()
                         )));
                     }
-                    match (m.entries(), m) {
-                        (Some(entries), _) => Some(entries),
-                        (None, crate::spec::Mapping::Enumeration(by_name)) => {
+                    match m {
+                        crate::spec::Mapping::Enumeration(by_name) => {
                             let items = |k: usize, v: &ScalarVariable, end: &str| {
                                 let md = &system.components[k].instance.fmu.description;
                                 md.items(v).map(<[_]>::to_vec).ok_or_else(|| {
@@ -495,7 +494,7 @@ impl System {
                                     .map_err(|e| Error::new(format!("{text}: {e}")))?,
                             )
                         }
-                        (None, _) => unreachable!("only enumeration mappings need the FMUs"),
+                        numbers => numbers.entries(),
                     }
                 }
             };

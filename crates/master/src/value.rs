@@ -23,6 +23,15 @@ impl std::fmt::Display for Value {
     }
 }
 
+/// An xs:boolean: true, false, 1 or 0, around whitespace.
+pub fn xml_boolean(text: &str) -> Option<bool> {
+    match text.trim() {
+        "true" | "1" => Some(true),
+        "false" | "0" => Some(false),
+        _ => None,
+    }
+}
+
 impl Value {
     /// Parses `text` as a value of `kind` within [min, max]; the error says
     /// what is valid.
@@ -37,10 +46,9 @@ impl Value {
                 Ok(i) => Value::Integer(i),
                 Err(_) => return Err(format!("\"{text}\" is not an Integer (a whole number such as 3 or -1)")),
             },
-            Kind::Boolean => match t {
-                "true" | "1" => Value::Boolean(true),
-                "false" | "0" => Value::Boolean(false),
-                _ => return Err(format!("\"{text}\" is not a Boolean; the valid values are true, false, 1 and 0")),
+            Kind::Boolean => match xml_boolean(t) {
+                Some(b) => Value::Boolean(b),
+                None => return Err(format!("\"{text}\" is not a Boolean; the valid values are true, false, 1 and 0")),
             },
             Kind::String => Value::String(text.to_string()),
         };
