@@ -143,22 +143,23 @@ struct Unknown {
     dependencies_kind: Option<String>,
 }
 
-/// Every rule `xml` (already valid against the schema) breaks.
-pub fn problems(xml: &str) -> Vec<String> {
+/// The modelDescription `xml` (already valid against the schema) as the
+/// master reads it, and every rule it breaks.
+pub fn problems(xml: &str) -> (Option<ModelDescription>, Vec<String>) {
     let description = match ModelDescription::parse(xml) {
         Ok(d) => d,
-        Err(e) => return vec![format!("the modelDescription cannot be read: {e}")],
+        Err(e) => return (None, vec![format!("the modelDescription cannot be read: {e}")]),
     };
     let detail: Detail = match quick_xml::de::from_str(xml) {
         Ok(d) => d,
-        Err(e) => return vec![format!("the modelDescription cannot be read: {e}")],
+        Err(e) => return (Some(description), vec![format!("the modelDescription cannot be read: {e}")]),
     };
     let mut problems = description.problems();
     problems.extend(identifier_problems(&description));
     problems.extend(name_problems(&detail));
     problems.extend(unit_and_type_problems(&detail));
     problems.extend(structure_problems(&description, &detail));
-    problems
+    (Some(description), problems)
 }
 
 fn identifier_problems(description: &ModelDescription) -> Vec<String> {
@@ -363,6 +364,10 @@ fn structure_problems(description: &ModelDescription, detail: &Detail) -> Vec<St
 mod tests {
     use super::*;
 
+    fn rules(xml: &str) -> Vec<String> {
+        problems(xml).1
+    }
+
     fn description(variables: &str, structure: &str) -> String {
         format!(
             r#"<fmiModelDescription fmiVersion="2.0" modelName="m" guid="g">
@@ -384,10 +389,10 @@ mod tests {
 
     #[test]
     fn a_consistent_description_has_no_problems() {
-        assert_eq!(problems(&description(FINE_VARIABLES, FINE_STRUCTURE)), Vec::<String>::new());
+        assert_eq!(rules(&description(FINE_VARIABLES, FINE_STRUCTURE)), Vec::<String>::new());
         let annotated = FINE_VARIABLES
             .replace(r#"<Real start="0"/>"#, r#"<Real start="0"/><Annotations><Tool name="t"><x/></Tool></Annotations>"#);
-        assert_eq!(problems(&description(&annotated, FINE_STRUCTURE)), Vec::<String>::new());
+        assert_eq!(rules(&description(&annotated, FINE_STRUCTURE)), Vec::<String>::new());
     }
 
     #[test]
@@ -438,20 +443,20 @@ mod tests {
             ),
         ];
         for (variables, structure, words) in cases {
-            let found = problems(&description(&variables, &structure));
+            let found = rules(&description(&variables, &structure));
             assert!(found.iter().any(|p| p.contains(words)), "{words}: {found:?}");
         }
         let structured = description(FINE_VARIABLES, FINE_STRUCTURE)
             .replace(r#"guid="g""#, r#"guid="g" variableNamingConvention="structured""#)
             .replace(r#"name="u""#, r#"name="u-1""#);
-        assert!(problems(&structured).iter().any(|p| p.contains("\"u-1\" is not a legal name under the structured")));
+        assert!(rules(&structured).iter().any(|p| p.contains("\"u-1\" is not a legal name under the structured")));
         let identifier = description(FINE_VARIABLES, FINE_STRUCTURE).replace(r#"modelIdentifier="m""#, r#"modelIdentifier="1m""#);
-        assert!(problems(&identifier).iter().any(|p| p.contains("not a C name")));
+        assert!(rules(&identifier).iter().any(|p| p.contains("not a C name")));
     }
 
     #[test]
     fn the_load_rules_come_first() {
         let misspelt = description(&FINE_VARIABLES.replace(r#"causality="input""#, r#"causality="inptu""#), FINE_STRUCTURE);
-        assert!(problems(&misspelt).iter().any(|p| p.contains("causality \"inptu\" is not one of")));
+        assert!(rules(&misspelt).iter().any(|p| p.contains("causality \"inptu\" is not one of")));
     }
 }
