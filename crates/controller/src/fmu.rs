@@ -138,7 +138,8 @@ impl ControllerFmu {
         ControllerParams { omega_d, ..self.params }
     }
 
-    fn update_outputs(&mut self, controller: &Controller) {
+    fn update_outputs(&mut self) {
+        let Some(controller) = &self.controller else { return };
         let last = controller.last;
         self.i_ext = last.i_ext;
         self.i_ret = last.i_ret;
@@ -179,8 +180,8 @@ impl StaticModel for ControllerFmu {
         }
         let controller = Controller::new(self.params(), ctx.time, self.x, self.v, self.x_ref_in);
         self.x_ref_in_at_start = self.x_ref_in;
-        self.update_outputs(&controller);
         self.controller = Some(controller);
+        self.update_outputs();
         Ok(())
     }
 
@@ -203,10 +204,9 @@ impl StaticModel for ControllerFmu {
                  {MAX_SAMPLES_PER_STEP} samples, or count past {MAX_SAMPLE_INDEX:e} sample instants"
             ));
         }
-        let mut controller = self.controller.take().ok_or("the controller was not initialized")?;
+        let controller = self.controller.as_mut().ok_or("the controller was not initialized")?;
         controller.step(t, h, self.x, self.v, self.x_ref_in);
-        self.update_outputs(&controller);
-        self.controller = Some(controller);
+        self.update_outputs();
         Ok(StepEnd::Continue)
     }
 }

@@ -150,7 +150,8 @@ impl CylinderFmu {
         (Port { c: self.c_a, zc: self.zc_a }, Port { c: self.c_b, zc: self.zc_b })
     }
 
-    fn update_outputs(&mut self, cyl: &Cylinder) {
+    fn update_outputs(&mut self) {
+        let Some(cyl) = &self.cylinder else { return };
         self.p_a = cyl.p_a;
         self.p_b = cyl.p_b;
         [self.mdot_a, self.mdot_b] = cyl.port_flows();
@@ -199,8 +200,8 @@ impl StaticModel for CylinderFmu {
         let mut cyl = Cylinder::new(self.params, self.f_load);
         let (a, b) = self.ports();
         cyl.connect(a, b);
-        self.update_outputs(&cyl);
         self.cylinder = Some(cyl);
+        self.update_outputs();
         Ok(())
     }
 
@@ -211,10 +212,9 @@ impl StaticModel for CylinderFmu {
             ));
         }
         let (a, b) = self.ports();
-        let mut cyl = self.cylinder.take().ok_or("the cylinder was not initialized")?;
+        let cyl = self.cylinder.as_mut().ok_or("the cylinder was not initialized")?;
         cyl.step(h, a, b, self.f_load);
-        self.update_outputs(&cyl);
-        self.cylinder = Some(cyl);
+        self.update_outputs();
         Ok(StepEnd::Continue)
     }
 

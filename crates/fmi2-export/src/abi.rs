@@ -28,6 +28,7 @@ const BOOLEAN_CHUNK: usize = 32;
 /// Runs `body` on the live instance behind `c` in a phase of `mask`; an
 /// unknown handle is fmi2Error, with nothing logged (there is no logger to
 /// trust).
+#[inline]
 fn with_instance<M: Model>(
     c: Component,
     function: &str,
@@ -40,15 +41,19 @@ fn with_instance<M: Model>(
     // forbids concurrent calls on one instance, so this is the only
     // reference for the duration of the call.
     let instance = unsafe { &mut *pointer };
-    let result = catch_unwind(AssertUnwindSafe(|| instance.call(function, mask, body)));
-    match result {
+    match catch_unwind(AssertUnwindSafe(|| instance.call(function, mask, body))) {
         Ok(status) => status.raw(),
-        Err(payload) => {
-            let message = panic_message(payload.as_ref());
-            let _ = catch_unwind(AssertUnwindSafe(|| instance.fail(function, &format!("internal error: {message}"))));
-            ERROR
-        }
+        Err(payload) => report_panic(instance, function, payload),
     }
+}
+
+/// A panic caught in `function`: logged, and the instance enters the Error state.
+#[cold]
+#[inline(never)]
+fn report_panic<M: Model>(instance: &mut Instance<M>, function: &str, payload: Box<dyn std::any::Any + Send>) -> RawStatus {
+    let message = panic_message(payload.as_ref());
+    let _ = catch_unwind(AssertUnwindSafe(|| instance.fail(function, &format!("internal error: {message}"))));
+    ERROR
 }
 
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {

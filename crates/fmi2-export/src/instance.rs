@@ -82,7 +82,44 @@ pub struct Instance<M: Model> {
     /// parameters, checked after initialization too: table position and
     /// where each lives.
     results: Vec<(usize, Field<M>)>,
-    outputs: usize,
+    /// The same, as plain lists to test quickly: the outputs, and all.
+    step_checks: Checks<M>,
+    init_checks: Checks<M>,
+}
+
+/// Real values to test for finiteness: fields, and value-store entries.
+struct Checks<M> {
+    fields: Vec<fn(&mut M) -> &mut f64>,
+    slots: Vec<usize>,
+}
+
+impl<M: Model> Checks<M> {
+    fn of(results: &[(usize, Field<M>)]) -> Self {
+        let mut checks = Checks { fields: Vec::new(), slots: Vec::new() };
+        for (_, field) in results {
+            match *field {
+                Field::Real(f) => checks.fields.push(f),
+                Field::Slot(_, slot) => checks.slots.push(slot),
+                _ => {}
+            }
+        }
+        checks
+    }
+
+    /// Not short-circuited: one well-predicted pass.
+    fn all_finite(&self, model: &mut M) -> bool {
+        let mut finite = true;
+        for f in &self.fields {
+            finite &= f(model).is_finite();
+        }
+        if !self.slots.is_empty() {
+            let reals = model.slots().reals;
+            for &slot in &self.slots {
+                finite &= reals[slot].is_finite();
+            }
+        }
+        finite
+    }
 }
 
 /// A variable as the value functions need it.
@@ -93,6 +130,11 @@ struct Access<M> {
     /// A parameter with a range: checked as it is set, so that the error
     /// names the setter (inputs are checked at initialization and by the model).
     ranged: bool,
+    /// Per column of `settable`: the Real field when a set of a finite
+    /// value needs no other check.
+    quick_set: [Option<fn(&mut M) -> &mut f64>; 2],
+    /// The Real field, when the value is one.
+    quick_get: Option<fn(&mut M) -> &mut f64>,
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
@@ -103,10 +145,18 @@ impl<M: Model> Instance<M> {
         let table = model.variables();
         let access = table
             .iter()
-            .map(|v| Access {
-                field: v.field,
-                settable: [v.settable(true), v.settable(false)],
-                ranged: v.causality == Causality::Parameter && v.range != crate::variables::Range::Any,
+            .map(|v| {
+                let settable = [v.settable(true), v.settable(false)];
+                let ranged = v.causality == Causality::Parameter && v.range != crate::variables::Range::Any;
+                let quick = |column: usize| match v.field {
+                    Field::Real(f) if settable[column] && !ranged => Some(f),
+                    _ => None,
+                };
+                let quick_get = match v.field {
+                    Field::Real(f) => Some(f),
+                    _ => None,
+                };
+                Access { field: v.field, settable, ranged, quick_set: [quick(0), quick(1)], quick_get }
             })
             .collect();
         let real = |causality: Causality| -> Vec<(usize, Field<M>)> {
@@ -120,6 +170,7 @@ impl<M: Model> Instance<M> {
         let mut results = real(Causality::Output);
         let outputs = results.len();
         results.extend(real(Causality::CalculatedParameter));
+        let (step_checks, init_checks) = (Checks::of(&results[..outputs]), Checks::of(&results));
         Instance {
             model,
             phase: Phase::Instantiated,
@@ -134,7 +185,8 @@ impl<M: Model> Instance<M> {
             strings: Vec::new(),
             access,
             results,
-            outputs,
+            step_checks,
+            init_checks,
         }
     }
 
@@ -152,14 +204,13 @@ impl<M: Model> Instance<M> {
 
     /// Runs one fmi2 function body: checks the state, logs the call, and
     /// turns an error into fmi2Error with a message naming the function.
+    #[inline]
     pub fn call(&mut self, function: &str, mask: u8, body: impl FnOnce(&mut Self) -> Outcome) -> Status {
         if self.logger.is_enabled(Category::Calls) {
-            self.logger.log(Category::Calls, &format!("{function} (state {:?})", self.phase));
+            self.log_call(function);
         }
         if mask & self.phase.bit() == 0 {
-            self.logger
-                .log(Category::Error, &format!("{function}: illegal call sequence: not allowed in state {:?}", self.phase));
-            return Status::Error;
+            return self.refuse_call(function);
         }
         match body(self) {
             Ok(status) => status,
@@ -167,8 +218,23 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    #[cold]
+    #[inline(never)]
+    fn log_call(&mut self, function: &str) {
+        self.logger.log(Category::Calls, &format!("{function} (state {:?})", self.phase));
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refuse_call(&mut self, function: &str) -> Status {
+        self.logger.log(Category::Error, &format!("{function}: illegal call sequence: not allowed in state {:?}", self.phase));
+        Status::Error
+    }
+
     /// Logs an error and enters the Error state, as FMI 2.0 §2.1.3 requires
     /// after fmi2Error.
+    #[cold]
+    #[inline(never)]
     pub fn fail(&mut self, function: &str, message: &str) -> Status {
         self.logger.log(Category::Error, &format!("{function}: {message}"));
         self.phase = Phase::Error;
@@ -286,7 +352,8 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    #[inline]
+    /// Any Real: `time`, a value-store entry, or the error for another kind.
+    #[inline(never)]
     fn real(&mut self, vr: u32) -> Result<f64, String> {
         if vr == 0 {
             return Ok(self.time);
@@ -302,9 +369,9 @@ impl<M: Model> Instance<M> {
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Outcome {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
-            *out = match self.access.get((*vr as usize).wrapping_sub(1)) {
-                Some(Access { field: Field::Real(f), .. }) => *f(&mut self.model),
-                _ => self.real(*vr)?,
+            *out = match self.access.get((*vr as usize).wrapping_sub(1)).and_then(|a| a.quick_get) {
+                Some(f) => *f(&mut self.model),
+                None => self.real(*vr)?,
             };
         }
         Ok(Status::Ok)
@@ -396,28 +463,32 @@ impl<M: Model> Instance<M> {
         // index and two tests; anything else goes the slow way for its message.
         let column = !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) as usize;
         for (vr, value) in vrs.iter().zip(values) {
-            match self.access.get((*vr as usize).wrapping_sub(1)) {
-                Some(Access { field: Field::Real(f), settable, ranged: false }) if settable[column] && value.is_finite() => {
-                    *f(&mut self.model) = *value;
-                }
-                _ => {
-                    let (k, field) = self.writable(*vr, Kind::Real)?;
-                    if !value.is_finite() {
-                        return Err(format!("refused {value} for variable \"{}\": values must be finite", self.variable(k).name));
-                    }
-                    if self.access[k].ranged {
-                        self.in_range(k, *value)?;
-                    }
-                    match field {
-                        Field::Real(f) => *f(&mut self.model) = *value,
-                        Field::Slot(_, slot) => self.model.slots().reals[slot] = *value,
-                        _ => unreachable!("writable checked the kind"),
-                    }
-                }
+            match self.access.get((*vr as usize).wrapping_sub(1)).and_then(|a| a.quick_set[column]) {
+                Some(f) if value.is_finite() => *f(&mut self.model) = *value,
+                _ => self.set_real_checked(*vr, *value)?,
             }
         }
         self.dirty = true;
         Ok(Status::Ok)
+    }
+
+    /// One Real set with every check (value-store entries always come
+    /// here), and the message of the one that fails.
+    #[inline(never)]
+    fn set_real_checked(&mut self, vr: u32, value: f64) -> Result<(), String> {
+        let (k, field) = self.writable(vr, Kind::Real)?;
+        if !value.is_finite() {
+            return Err(format!("refused {value} for variable \"{}\": values must be finite", self.variable(k).name));
+        }
+        if self.access[k].ranged {
+            self.in_range(k, value)?;
+        }
+        match field {
+            Field::Real(f) => *f(&mut self.model) = value,
+            Field::Slot(_, slot) => self.model.slots().reals[slot] = value,
+            _ => unreachable!("writable checked the kind"),
+        }
+        Ok(())
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Outcome {
@@ -466,20 +537,17 @@ impl<M: Model> Instance<M> {
     // ----- stepping ------------------------------------------------------
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
-        if h.is_nan() || h <= 0.0 || h.is_infinite() {
-            return Err(format!("communicationStepSize {h} must be positive and finite"));
-        }
         let now = self.time;
-        if !t.is_finite() || (t - now).abs() > TIME_TOLERANCE * now.abs().max(h) {
-            return Err(format!("currentCommunicationPoint {t} does not match the FMU's time {now}"));
-        }
-        if t + h <= t || !(t + h).is_finite() {
-            return Err(format!("communicationStepSize {h:e} does not move the time {t} on (too small or too large)"));
-        }
-        if let Some(stop) = self.stop_time {
-            if t + h > stop + TIME_TOLERANCE * stop.abs().max(h) {
-                return Err(format!("the step to {} goes past the stopTime {stop} set in fmi2SetupExperiment", t + h));
-            }
+        let end = t + h;
+        // Written so that a NaN anywhere fails a comparison.
+        let fits = h > 0.0
+            && h < f64::INFINITY
+            && (t == now || (t - now).abs() <= TIME_TOLERANCE * now.abs().max(h))
+            && end > t
+            && end < f64::INFINITY
+            && self.stop_time.is_none_or(|stop| end <= stop + TIME_TOLERANCE * stop.abs().max(h));
+        if !fits {
+            return Err(self.refuse_step(t, h));
         }
         let (model, mut ctx) = self.context();
         let end = model.do_step(t, h, &mut ctx)?;
@@ -494,6 +562,24 @@ impl<M: Model> Instance<M> {
                 Ok(Status::Discard)
             }
         }
+    }
+
+    /// Why `fmi2DoStep(t, h)` cannot be taken.
+    #[cold]
+    #[inline(never)]
+    fn refuse_step(&self, t: f64, h: f64) -> String {
+        let now = self.time;
+        if h.is_nan() || h <= 0.0 || h.is_infinite() {
+            return format!("communicationStepSize {h} must be positive and finite");
+        }
+        if !t.is_finite() || (t - now).abs() > TIME_TOLERANCE * now.abs().max(h) {
+            return format!("currentCommunicationPoint {t} does not match the FMU's time {now}");
+        }
+        if t + h <= t || !(t + h).is_finite() {
+            return format!("communicationStepSize {h:e} does not move the time {t} on (too small or too large)");
+        }
+        let stop = self.stop_time.unwrap_or(f64::NAN);
+        format!("the step to {} goes past the stopTime {stop} set in fmi2SetupExperiment", t + h)
     }
 
     pub fn last_successful_time(&self) -> f64 {
@@ -597,9 +683,17 @@ impl<M: Model> Instance<M> {
     /// A NaN or infinite output (and with `calculated`, calculated
     /// parameter) is an error naming it.
     fn check_results(&mut self, calculated: bool) -> Result<(), String> {
-        let checked = if calculated { self.results.len() } else { self.outputs };
-        for i in 0..checked {
-            let (k, field) = self.results[i];
+        let checks = if calculated { &self.init_checks } else { &self.step_checks };
+        if checks.all_finite(&mut self.model) {
+            return Ok(());
+        }
+        self.name_nonfinite()
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn name_nonfinite(&mut self) -> Result<(), String> {
+        for &(k, field) in &self.results {
             let value = match field {
                 Field::Real(f) => *f(&mut self.model),
                 Field::Slot(_, slot) => self.model.slots().reals[slot],
@@ -609,7 +703,7 @@ impl<M: Model> Instance<M> {
                 return Err(format!("the model computed {value} for \"{}\"", self.variable(k).name));
             }
         }
-        Ok(())
+        unreachable!("a value was found not finite")
     }
 }
 

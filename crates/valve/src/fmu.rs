@@ -128,13 +128,16 @@ static VARIABLES: [Variable<ValveFmu>; 23] = {
 };
 
 impl ValveFmu {
-    fn update_port(&mut self, valve: &Valve) {
+    /// The port solved for the spool where it is now.
+    fn update_port(&mut self) -> Result<(), String> {
+        let valve = self.valve.as_ref().ok_or("the valve was not initialized")?;
         let port = valve.connect_near(self.spool.x, self.c, self.zc, self.p);
         self.x_spool = self.spool.x;
         self.p = port.p;
         self.mdot = port.mdot;
         self.mdot_supply = port.mdot_supply;
         self.mdot_exhaust = port.mdot_exhaust;
+        Ok(())
     }
 }
 
@@ -168,17 +171,14 @@ impl StaticModel for ValveFmu {
         self.x_max = params.x_max();
         self.k_force = params.k_force();
         self.spool = Spool::at_rest(&params.spool(), self.i);
-        let valve = Valve::new(params.clone());
-        self.update_port(&valve);
-        self.valve = Some(valve);
-        Ok(())
+        self.valve = Some(Valve::new(params.clone()));
+        self.update_port()
     }
 
     fn do_step(&mut self, _t: f64, h: f64, _ctx: &mut Context) -> Result<StepEnd, String> {
-        let valve = self.valve.take().ok_or("the valve was not initialized")?;
+        let valve = self.valve.as_ref().ok_or("the valve was not initialized")?;
         self.spool.step(&valve.params.spool(), self.i, h);
-        self.update_port(&valve);
-        self.valve = Some(valve);
+        self.update_port()?;
         Ok(StepEnd::Continue)
     }
 
