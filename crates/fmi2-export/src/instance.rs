@@ -87,9 +87,12 @@ pub struct Instance<M: Model> {
     init_checks: Checks<M>,
 }
 
+/// Where a static model keeps a Real variable.
+type RealField<M> = fn(&mut M) -> &mut f64;
+
 /// Real values to test for finiteness: fields, and value-store entries.
 struct Checks<M> {
-    fields: Vec<fn(&mut M) -> &mut f64>,
+    fields: Vec<RealField<M>>,
     slots: Vec<usize>,
 }
 
@@ -132,9 +135,9 @@ struct Access<M> {
     ranged: bool,
     /// Per column of `settable`: the Real field when a set of a finite
     /// value needs no other check.
-    quick_set: [Option<fn(&mut M) -> &mut f64>; 2],
+    quick_set: [Option<RealField<M>>; 2],
     /// The Real field, when the value is one.
-    quick_get: Option<fn(&mut M) -> &mut f64>,
+    quick_get: Option<RealField<M>>,
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
