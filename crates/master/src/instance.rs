@@ -271,16 +271,29 @@ impl Instance {
     }
 
     /// [`Instance::check`], tracing the call with `args` when asked to.
+    #[inline]
     fn check_with(&self, function: &'static str, status: RawStatus, args: impl FnOnce() -> String) -> Result<(), CallError> {
         if let Logging::Echo(echo) = &self.env.logging {
             if echo.trace {
-                echo.line(format_args!("[{}] {function}({}) -> {}", self.name, args(), status_name(status)));
+                self.trace(echo, function, status, args());
             }
         }
         match Status::from_raw(status) {
             Some(Status::Ok | Status::Warning) => Ok(()),
-            _ => Err(CallError { instance: self.name.clone(), function, status, message: self.last_message() }),
+            _ => Err(self.failed(function, status)),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn trace(&self, echo: &Echo, function: &str, status: RawStatus, args: String) {
+        echo.line(format_args!("[{}] {function}({args}) -> {}", self.name, status_name(status)));
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn failed(&self, function: &'static str, status: RawStatus) -> CallError {
+        CallError { instance: self.name.clone(), function, status, message: self.last_message() }
     }
 
     // SAFETY (every call below): `component` is a live instance of this

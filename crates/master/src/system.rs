@@ -206,53 +206,89 @@ pub struct Source {
     pub files: Vec<std::path::PathBuf>,
 }
 
+/// The Real links of one exchange, laid out for a quick pass: every
+/// output read once, straight into its place in `values`, and every input
+/// gathered from there.
 #[derive(Default)]
 struct Plan {
-    /// Per source component: the value references to read, and where each
-    /// value goes in `values`.
-    reads: Vec<(usize, Vec<u32>, Vec<usize>)>,
-    /// Per target component: the value references to set and which
-    /// `values` slot feeds each.
-    writes: Vec<(usize, Vec<u32>, Vec<usize>)>,
+    /// Per source component: the value references to read, into
+    /// `values[start..start + vrs.len()]`.
+    reads: Vec<Read>,
+    /// Per target component: the value references to set.
+    writes: Vec<Write>,
     values: Vec<f64>,
-    /// Per slot: the link's LinearTransformation, if any.
-    linear: Vec<Option<(f64, f64)>>,
-    read_buffer: Vec<f64>,
     write_buffer: Vec<f64>,
     /// Links that are not Real, propagated one by one, and their values.
     others: Vec<Link>,
     other_values: Vec<f64>,
 }
 
+struct Read {
+    component: usize,
+    vrs: Vec<u32>,
+    start: usize,
+}
+
+struct Write {
+    component: usize,
+    vrs: Vec<u32>,
+    /// Per input: the `values` slot that feeds it.
+    sources: Vec<usize>,
+    /// Per input: the link's LinearTransformation; empty when none has one.
+    linear: Vec<Option<(f64, f64)>>,
+}
+
 impl Plan {
     fn new<'a>(links: impl IntoIterator<Item = &'a Link>) -> Plan {
         let mut plan = Plan::default();
-        let mut slot = 0;
+        let mut real = Vec::new();
         for l in links {
             if l.from_kind != Kind::Real || l.to_kind != Kind::Real {
                 plan.others.push(*l);
-                continue;
+            } else {
+                real.push(*l);
             }
-            match plan.reads.iter_mut().find(|r| r.0 == l.from) {
-                Some(r) => {
-                    r.1.push(l.from_vr);
-                    r.2.push(slot);
-                }
-                None => plan.reads.push((l.from, vec![l.from_vr], vec![slot])),
-            }
-            match plan.writes.iter_mut().find(|w| w.0 == l.to) {
-                Some(w) => {
-                    w.1.push(l.to_vr);
-                    w.2.push(slot);
-                }
-                None => plan.writes.push((l.to, vec![l.to_vr], vec![slot])),
-            }
-            plan.linear.push(l.linear);
-            slot += 1;
         }
-        plan.values = vec![0.0; slot];
-        plan.read_buffer = vec![0.0; slot];
-        plan.write_buffer = vec![0.0; slot];
+        // Each output once, grouped by component, in first-seen order.
+        let mut outputs: Vec<(usize, Vec<u32>)> = Vec::new();
+        for l in &real {
+            match outputs.iter_mut().find(|(c, _)| *c == l.from) {
+                Some((_, vrs)) if vrs.contains(&l.from_vr) => {}
+                Some((_, vrs)) => vrs.push(l.from_vr),
+                None => outputs.push((l.from, vec![l.from_vr])),
+            }
+        }
+        let mut start = 0;
+        for (component, vrs) in outputs {
+            let n = vrs.len();
+            plan.reads.push(Read { component, vrs, start });
+            start += n;
+        }
+        let slot_of = |plan: &Plan, l: &Link| {
+            let r = plan.reads.iter().find(|r| r.component == l.from).expect("every source is read");
+            r.start + r.vrs.iter().position(|&vr| vr == l.from_vr).expect("every output is read")
+        };
+        for l in &real {
+            let slot = slot_of(&plan, l);
+            let at = match plan.writes.iter().position(|w| w.component == l.to) {
+                Some(at) => at,
+                None => {
+                    plan.writes.push(Write { component: l.to, vrs: vec![], sources: vec![], linear: vec![] });
+                    plan.writes.len() - 1
+                }
+            };
+            let w = &mut plan.writes[at];
+            w.vrs.push(l.to_vr);
+            w.sources.push(slot);
+            w.linear.push(l.linear);
+        }
+        for w in &mut plan.writes {
+            if w.linear.iter().all(Option::is_none) {
+                w.linear.clear();
+            }
+        }
+        plan.values = vec![0.0; start];
+        plan.write_buffer = vec![0.0; real.len()];
         plan.other_values = Vec::with_capacity(plan.others.len());
         plan
     }
@@ -716,27 +752,30 @@ impl System {
 
     /// The plan's connections, batched: reads all sources first, then sets.
     fn run_plan(&self, plan: &mut Plan) -> Result<(), CallError> {
-        let Plan { reads, writes, values, linear, read_buffer, write_buffer, others, other_values } = plan;
+        let Plan { reads, writes, values, write_buffer, others, other_values } = plan;
         let check = !self.allow_nonfinite.get();
-        for (component, vrs, slots) in reads.iter() {
-            let out = &mut read_buffer[..vrs.len()];
+        for Read { component, vrs, start } in reads.iter() {
+            let out = &mut values[*start..*start + vrs.len()];
             self.components[*component].instance.get_real(vrs, out)?;
             if check && !out.iter().all(|v| v.is_finite()) {
                 let k = out.iter().position(|v| !v.is_finite()).expect("one is not finite");
                 return Err(self.nonfinite(*component, vrs[k], out[k]));
-            }
-            for (slot, v) in slots.iter().zip(out.iter()) {
-                values[*slot] = *v;
             }
         }
         other_values.clear();
         for l in others.iter() {
             other_values.push(self.components[l.from].instance.get_number(l.from_vr, l.from_kind)?);
         }
-        for (component, vrs, slots) in writes.iter() {
+        for Write { component, vrs, sources, linear } in writes.iter() {
             let input = &mut write_buffer[..vrs.len()];
-            for (x, slot) in input.iter_mut().zip(slots) {
-                *x = transformed(linear[*slot], values[*slot]);
+            if linear.is_empty() {
+                for (x, &slot) in input.iter_mut().zip(sources) {
+                    *x = values[slot];
+                }
+            } else {
+                for ((x, &slot), &l) in input.iter_mut().zip(sources).zip(linear) {
+                    *x = transformed(l, values[slot]);
+                }
             }
             self.components[*component].instance.set_real(vrs, input)?;
         }
