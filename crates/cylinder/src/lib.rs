@@ -394,6 +394,16 @@ pub fn ratio_power(r: f64, n: f64) -> f64 {
     term(0.0, term(1.0, term(2.0, term(3.0, term(4.0, 1.0)))))
 }
 
+/// e^x for the wall's heat exchange over a sub-step, where |x| is of the
+/// order of 1e-5: below 1e-3 the series to x⁵ is exact to rounding (the
+/// next term is below 2e-21) at a fifth of exp's cost; exp takes the rest.
+pub fn exp_small(x: f64) -> f64 {
+    if x.abs() >= 1e-3 {
+        return x.exp();
+    }
+    1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0)))))
+}
+
 /// One chamber of the energy model: pressure, mass and temperature, kept
 /// consistent (p·V = m·R·T) after every part of a sub-step.
 #[derive(Debug, Clone, Copy)]
@@ -431,7 +441,7 @@ impl Chamber {
         }
         // Wall heat at fixed volume, exactly: T → T_wall + (T − T_wall)·exp(−h·A·dt/(m·c_v)).
         if params.h_wall > 0.0 {
-            let t1 = params.t_wall + (t - params.t_wall) * (-params.h_wall * wall * dt / (m * cv)).exp();
+            let t1 = params.t_wall + (t - params.t_wall) * exp_small(-params.h_wall * wall * dt / (m * cv));
             balance.heat[k] += m * cv * (t1 - t);
             t = t1;
             p = m * r * t / v1;

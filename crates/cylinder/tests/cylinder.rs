@@ -186,6 +186,18 @@ fn a_heated_closed_chamber_relaxes_to_the_wall_with_its_time_constant() {
 }
 
 #[test]
+fn the_wall_exchange_exponential_matches_exp_to_rounding() {
+    for k in -1000..=1000 {
+        let x = k as f64 * 0.999e-6;
+        let (fast, exact) = (cylinder::exp_small(x), x.exp());
+        assert!((fast - exact).abs() <= f64::EPSILON * exact, "e^{x}: {fast} against {exact}");
+    }
+    for x in [-0.5, 1e-3, -2.0] {
+        assert_eq!(cylinder::exp_small(x), x.exp());
+    }
+}
+
+#[test]
 fn the_volume_ratio_power_matches_powf_to_rounding() {
     for n in [1.0, 1.2, 1.4, 1.67] {
         for k in -1000..=1000 {
