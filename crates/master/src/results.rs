@@ -85,7 +85,7 @@ struct Pending {
 }
 
 /// What a block of rows becomes: text of whole lines, written at once.
-fn format_rows(text: &mut Vec<u8>, number: &mut ryu::Buffer, block: &[f64], width: usize) {
+fn format_rows(text: &mut Vec<u8>, number: &mut zmij::Buffer, block: &[f64], width: usize) {
     text.clear();
     for row in block.chunks(width) {
         for (k, v) in row.iter().enumerate() {
@@ -98,7 +98,7 @@ fn format_rows(text: &mut Vec<u8>, number: &mut ryu::Buffer, block: &[f64], widt
 /// The file and its formatting scratch.
 struct Output {
     file: std::fs::File,
-    number: ryu::Buffer,
+    number: zmij::Buffer,
     text: Vec<u8>,
     width: usize,
     failed: Option<std::io::Error>,
@@ -191,7 +191,7 @@ impl RowWriter {
 
     fn start(file: std::fs::File, width: usize, own_thread: bool) -> Self {
         let pending = Arc::new(Mutex::new(Pending { rows: Vec::with_capacity(width * ROWS_PER_BLOCK), since: Instant::now() }));
-        let mut out = Output { file, number: ryu::Buffer::new(), text: Vec::new(), width, failed: None };
+        let mut out = Output { file, number: zmij::Buffer::new(), text: Vec::new(), width, failed: None };
         if !own_thread {
             return RowWriter {
                 width,
