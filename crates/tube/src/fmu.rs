@@ -24,6 +24,10 @@ pub struct TubeFmu {
     p_init: f64,
     tube: Option<Tube>,
     warned: bool,
+    /// The last step size `check_step` passed once the line was built;
+    /// 0 before. Not state: a restored or reset model checks again.
+    #[serde(skip)]
+    checked_step: f64,
 }
 
 type Var = Variable<TubeFmu>;
@@ -131,6 +135,7 @@ impl StaticModel for TubeFmu {
 
     fn initialize(&mut self, ctx: &mut Context) -> Result<(), String> {
         self.tube = self.start_pressure().map(|p0| Tube::new(self.params, p0));
+        self.checked_step = 0.0;
         if let Some(tube) = &self.tube {
             ctx.log_event(&format!("tube starts uniform at {} Pa", tube.initial_pressure()));
         }
@@ -147,7 +152,11 @@ impl StaticModel for TubeFmu {
             }
         }
         if let Some(tube) = &mut self.tube {
-            tube.check_step(h)?;
+            // The limits depend on h and the parameters only, once the line is built.
+            if h != self.checked_step {
+                tube.check_step(h)?;
+                self.checked_step = h;
+            }
             let a = End { p: self.p_a, mdot: self.mdot_a };
             let b = End { p: self.p_b, mdot: self.mdot_b };
             if let Some(warning) = tube.step(t, h, a, b) {
