@@ -189,6 +189,17 @@ def main():
     row(f"monolithic rig (no FMI, δ = {h * 1e3:g} ms)",
         fastest([REPO / "target/release/rig", "reference", "--stop", stop, "--delta", h, "--csv", csv], 120, repeat), csv)
 
+    # The 1.2× goal compares two runs of about 0.1 s on a noisy host: here
+    # they alternate, so that both see the same stretch of it.
+    pair = [[MASTER, "run", REPO / "fmu/rig.ssp", "--stop-time", stop, "--step", h, "--output-interval", "1e-3", "--output",
+             tmp / "paired.csv"],
+            [REPO / "target/release/rig", "reference", "--stop", stop, "--delta", h, "--csv", tmp / "paired-monolithic.csv"]]
+    alternating = [[timed(command, 120)[0] for command in pair] for _ in range(max(3 * repeat, 15))]
+    paired = [min((run[k] for run in alternating if run[k] is not None), default=None) for k in range(2)]
+    if None not in paired:
+        print(f"  alternating, fastest of {len(alternating)} each: the bundled master {paired[0]:.3f} s, the monolithic "
+              f"rig {paired[1]:.3f} s: {paired[0] / paired[1]:.2f}×", flush=True)
+
     # The rig packed as one FMU (`master pack`), run by fmpy; and fmpy's own
     # loop, timed on a trivial FMU (the test gain) at the same interval.
     packed = {}
@@ -287,6 +298,11 @@ def main():
         ratio = f"{wall / master_wall:.2f}" if master_wall else "—"
         err = f"{error[0]:.3f} | {error[1]:.3f}" if error is not None else "— | —"
         print(f"| {name} | {wall:.3f} | {stop / wall:.0f} | {ratio} | {mem:.0f} | {err} | {note} |")
+
+    if None not in paired:
+        print()
+        print(f"The bundled master against the monolithic rig, alternating, fastest of {len(alternating)} each: "
+              f"{paired[0]:.3f} s against {paired[1]:.3f} s, {paired[0] / paired[1]:.2f}×.")
 
     if args.callgrind:
         components, master_own, stepping = callgrind_costs(tmp, h)
