@@ -541,14 +541,14 @@ impl<M: Model> Instance<M> {
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         let now = self.time;
-        let end = t + h;
+        let next = t + h;
         // Written so that a NaN anywhere fails a comparison.
         let fits = h > 0.0
             && h < f64::INFINITY
             && (t == now || (t - now).abs() <= TIME_TOLERANCE * now.abs().max(h))
-            && end > t
-            && end < f64::INFINITY
-            && self.stop_time.is_none_or(|stop| end <= stop + TIME_TOLERANCE * stop.abs().max(h));
+            && next > t
+            && next < f64::INFINITY
+            && self.stop_time.is_none_or(|stop| next <= stop + TIME_TOLERANCE * stop.abs().max(h));
         if !fits {
             return Err(self.refuse_step(t, h));
         }
