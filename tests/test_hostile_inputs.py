@@ -58,6 +58,18 @@ def test_a_tiny_first_step_or_an_endless_tube_is_refused_by_its_limit(slaves, re
     refused(fmu, recorder, lambda: fmu.doStep(0.0, 5e-324), "end history")
 
 
+def test_a_new_step_size_is_checked_against_the_tubes_limits_mid_run(slaves, recorder):
+    # The tube checks its limits once per step size; a longer step after
+    # ordinary ones needs more grid steps than its limit and is refused.
+    tube = slaves("tube")
+    fmu = initialized_tube(tube, recorder, "mid-run", 0.0)
+    t = 0.0
+    for _ in range(5):
+        fmu.doStep(t, 2e-4)
+        t += 2e-4
+    refused(fmu, recorder, lambda: fmu.doStep(t, 20.0), "grid steps of the line")
+
+
 def test_draining_a_tube_below_zero_air_is_an_error(slaves, recorder):
     tube = slaves("tube")
     fmu = tube.instance("drain", recorder)
