@@ -136,8 +136,6 @@ struct Access<M> {
     /// Per column of `settable`: the Real field when a set of a finite
     /// value needs no other check.
     quick_set: [Option<RealField<M>>; 2],
-    /// The Real field, when the value is one.
-    quick_get: Option<RealField<M>>,
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
@@ -155,11 +153,7 @@ impl<M: Model> Instance<M> {
                     Field::Real(f) if settable[column] && !ranged => Some(f),
                     _ => None,
                 };
-                let quick_get = match v.field {
-                    Field::Real(f) => Some(f),
-                    _ => None,
-                };
-                Access { field: v.field, settable, ranged, quick_set: [quick(0), quick(1)], quick_get }
+                Access { field: v.field, settable, ranged, quick_set: [quick(0), quick(1)] }
             })
             .collect();
         let real = |causality: Causality| -> Vec<(usize, Field<M>)> {
@@ -372,9 +366,9 @@ impl<M: Model> Instance<M> {
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Outcome {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
-            *out = match self.access.get((*vr as usize).wrapping_sub(1)).and_then(|a| a.quick_get) {
-                Some(f) => *f(&mut self.model),
-                None => self.real(*vr)?,
+            *out = match self.access.get((*vr as usize).wrapping_sub(1)) {
+                Some(Access { field: Field::Real(f), .. }) => *f(&mut self.model),
+                _ => self.real(*vr)?,
             };
         }
         Ok(Status::Ok)
