@@ -191,6 +191,9 @@ pub struct Instance {
     pub name: String,
     /// The clock this instance's calls are noted on, and its slot.
     watch: Option<(Arc<CallClock>, usize)>,
+    /// Every call is traced (`--trace-fmi-calls`): read once, so that a
+    /// call that returns fmi2OK untraced needs no other test.
+    tracing: bool,
 }
 
 impl Instance {
@@ -219,7 +222,9 @@ impl Instance {
                 logging_on as c_int,
             )
         };
-        let mut instance = Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string(), watch: None };
+        let tracing = matches!(&env.logging, Logging::Echo(echo) if echo.trace);
+        let mut instance =
+            Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string(), watch: None, tracing };
         if let Logging::Echo(echo) = &instance.env.logging {
             if echo.trace {
                 let outcome = if instance.component.is_null() { "NULL" } else { "an instance" };
@@ -244,14 +249,15 @@ impl Instance {
     /// Runs one fmi2 call with it noted on the clock.
     #[inline]
     fn watched<R>(&self, call: Call, time: Option<f64>, f: impl FnOnce() -> R) -> R {
-        if let Some((clock, slot)) = &self.watch {
-            clock.enter(*slot, call, time);
+        match &self.watch {
+            None => f(),
+            Some((clock, slot)) => {
+                clock.enter(*slot, call, time);
+                let result = f();
+                clock.leave(*slot);
+                result
+            }
         }
-        let result = f();
-        if let Some((clock, slot)) = &self.watch {
-            clock.leave(*slot);
-        }
-        result
     }
 
     /// The instance has reached communication point `t`.
@@ -273,6 +279,9 @@ impl Instance {
     /// [`Instance::check`], tracing the call with `args` when asked to.
     #[inline]
     fn check_with(&self, function: &'static str, status: RawStatus, args: impl FnOnce() -> String) -> Result<(), CallError> {
+        if status == Status::Ok as RawStatus && !self.tracing {
+            return Ok(());
+        }
         if let Logging::Echo(echo) = &self.env.logging {
             if echo.trace {
                 self.trace(echo, function, status, args());
