@@ -2,7 +2,7 @@
 //! [`Controller`]. Outputs are those of the last sample and hold between
 //! samples; a step from t to t + h takes the samples in [t, t + h).
 
-use fmi2_export::{Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
+use fmi2_export::{real, Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 use crate::{Controller, ControllerParams, Mode, Reference};
@@ -56,57 +56,66 @@ type Var = Variable<ControllerFmu>;
 static VARIABLES: [Variable<ControllerFmu>; 22] = {
     let d = ControllerParams::DEFAULT;
     [
-        Var::input("x", |m| &mut m.x, 0.05).unit("m").describe("Measured piston position"),
-        Var::input("v", |m| &mut m.v, 0.0).unit("m/s").describe("Measured piston velocity"),
-        Var::input("x_ref_in", |m| &mut m.x_ref_in, 0.05).unit("m").describe("External reference, used with ref_type = 0"),
-        Var::output("i_ext", |m| &mut m.i_ext)
+        Var::input("x", real!(ControllerFmu, x), 0.05).unit("m").describe("Measured piston position"),
+        Var::input("v", real!(ControllerFmu, v), 0.0).unit("m/s").describe("Measured piston velocity"),
+        Var::input("x_ref_in", real!(ControllerFmu, x_ref_in), 0.05)
+            .unit("m")
+            .describe("External reference, used with ref_type = 0"),
+        Var::output("i_ext", real!(ControllerFmu, i_ext))
             .unit("A")
             .discrete()
             .describe("Current of the extension valve")
             .depends_on(ALL_KNOWNS),
-        Var::output("i_ret", |m| &mut m.i_ret)
+        Var::output("i_ret", real!(ControllerFmu, i_ret))
             .unit("A")
             .discrete()
             .describe("Current of the retraction valve")
             .depends_on(ALL_KNOWNS),
-        Var::output("x_ref", |m| &mut m.x_ref)
+        Var::output("x_ref", real!(ControllerFmu, x_ref))
             .unit("m")
             .discrete()
             .describe("Reference at the last sample")
             .depends_on(REF_KNOWNS),
-        Var::output("e", |m| &mut m.e)
+        Var::output("e", real!(ControllerFmu, e))
             .unit("m")
             .discrete()
             .describe("Tracking error x_ref - x at the last sample")
             .depends_on(&["x", "x_ref_in", "ref_type", "ref_offset", "ref_amplitude", "ref_frequency"]),
         Var::integer_parameter("mode", |m| m.params.mode as i32, |m, k| m.params.mode = Mode::from_index(k), 2, 0, 2)
             .describe("0: P, 1: PD, 2: pole/zero cancellation"),
-        Var::parameter("Kp", |m| &mut m.params.kp, d.kp)
+        Var::parameter("Kp", real!(ControllerFmu, params.kp), d.kp)
             .unit("A/m")
             .range(Range::NonNegative)
             .describe("Proportional gain; also PZ's DC gain"),
-        Var::parameter("Kd", |m| &mut m.params.kd, d.kd)
+        Var::parameter("Kd", real!(ControllerFmu, params.kd), d.kd)
             .unit("A.s/m")
             .range(Range::NonNegative)
             .describe("Derivative gain of PD, on (dr/dt - v)"),
-        Var::parameter("omega_p", |m| &mut m.params.omega_p, d.omega_p)
+        Var::parameter("omega_p", real!(ControllerFmu, params.omega_p), d.omega_p)
             .unit("rad/s")
             .range(Range::Positive)
             .describe("Plant pole frequency PZ cancels (fitted, 0.55 m tubes)"),
-        Var::parameter("zeta_p", |m| &mut m.params.zeta_p, d.zeta_p)
+        Var::parameter("zeta_p", real!(ControllerFmu, params.zeta_p), d.zeta_p)
             .range(Range::NonNegative)
             .describe("Plant pole damping PZ cancels"),
-        Var::parameter("omega_d", |m| &mut m.params.omega_d, 0.0)
+        Var::parameter("omega_d", real!(ControllerFmu, params.omega_d), 0.0)
             .unit("rad/s")
             .describe("PZ's new pole frequency; <= 0 means 3*omega_p"),
-        Var::parameter("zeta_d", |m| &mut m.params.zeta_d, d.zeta_d).range(Range::Positive).describe("PZ's new pole damping"),
-        Var::parameter("i_center", |m| &mut m.params.i_center, d.i_center).unit("A").describe("Current that closes the valves"),
-        Var::parameter("i_max", |m| &mut m.params.i_max, d.i_max).unit("A").range(Range::Positive).describe("Largest current"),
-        Var::parameter("i_deadband", |m| &mut m.params.i_deadband, d.i_deadband)
+        Var::parameter("zeta_d", real!(ControllerFmu, params.zeta_d), d.zeta_d)
+            .range(Range::Positive)
+            .describe("PZ's new pole damping"),
+        Var::parameter("i_center", real!(ControllerFmu, params.i_center), d.i_center)
+            .unit("A")
+            .describe("Current that closes the valves"),
+        Var::parameter("i_max", real!(ControllerFmu, params.i_max), d.i_max)
+            .unit("A")
+            .range(Range::Positive)
+            .describe("Largest current"),
+        Var::parameter("i_deadband", real!(ControllerFmu, params.i_deadband), d.i_deadband)
             .unit("A")
             .range(Range::NonNegative)
             .describe("Dead-band compensation added in the direction of u; 0 turns it off"),
-        Var::parameter("sample_time", |m| &mut m.params.sample_time, d.sample_time)
+        Var::parameter("sample_time", real!(ControllerFmu, params.sample_time), d.sample_time)
             .unit("s")
             .range(Range::Positive)
             .describe("Sampling period; samples at k*sample_time"),
@@ -119,11 +128,13 @@ static VARIABLES: [Variable<ControllerFmu>; 22] = {
             2,
         )
         .describe("0: external x_ref_in, 1: sine, 2: step"),
-        Var::parameter("ref_offset", |m| &mut m.params.ref_offset, d.ref_offset).unit("m").describe("Reference offset"),
-        Var::parameter("ref_amplitude", |m| &mut m.params.ref_amplitude, d.ref_amplitude)
+        Var::parameter("ref_offset", real!(ControllerFmu, params.ref_offset), d.ref_offset)
+            .unit("m")
+            .describe("Reference offset"),
+        Var::parameter("ref_amplitude", real!(ControllerFmu, params.ref_amplitude), d.ref_amplitude)
             .unit("m")
             .describe("Sine amplitude, or the step's height"),
-        Var::parameter("ref_frequency", |m| &mut m.params.ref_frequency, d.ref_frequency)
+        Var::parameter("ref_frequency", real!(ControllerFmu, params.ref_frequency), d.ref_frequency)
             .unit("Hz")
             .range(Range::NonNegative)
             .describe("Sine frequency"),

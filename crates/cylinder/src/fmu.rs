@@ -2,7 +2,7 @@
 //! The flows reported are those of the port equation at the step's end,
 //! mdot = (p − c)/Zc with the c used, out of the chamber into the tube.
 
-use fmi2_export::{Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
+use fmi2_export::{real, Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 use crate::{Cylinder, CylinderParams, Port, ThermalModel, MAX_SUBSTEP, STOP_YIELD};
@@ -40,85 +40,89 @@ type Var = Variable<CylinderFmu>;
 static VARIABLES: [Variable<CylinderFmu>; 38] = {
     let d = CylinderParams::DEFAULT;
     [
-        Var::input("c_a", |m| &mut m.c_a, air::P_ATM).unit("Pa").describe("Wave arriving at port A"),
-        Var::input("Zc_a", |m| &mut m.zc_a, 0.0).unit("Pa.s/kg").describe("Line impedance at port A; <= 0 closes the port"),
-        Var::input("c_b", |m| &mut m.c_b, air::P_ATM).unit("Pa").describe("Wave arriving at port B"),
-        Var::input("Zc_b", |m| &mut m.zc_b, 0.0).unit("Pa.s/kg").describe("Line impedance at port B; <= 0 closes the port"),
-        Var::input("F_load", |m| &mut m.f_load, 0.0).unit("N").describe("External load; positive opposes extension"),
-        Var::output("p_a", |m| &mut m.p_a).unit("Pa").describe("Pressure in chamber A").depends_on(STATE_KNOWNS),
-        Var::output("mdot_a", |m| &mut m.mdot_a)
+        Var::input("c_a", real!(CylinderFmu, c_a), air::P_ATM).unit("Pa").describe("Wave arriving at port A"),
+        Var::input("Zc_a", real!(CylinderFmu, zc_a), 0.0)
+            .unit("Pa.s/kg")
+            .describe("Line impedance at port A; <= 0 closes the port"),
+        Var::input("c_b", real!(CylinderFmu, c_b), air::P_ATM).unit("Pa").describe("Wave arriving at port B"),
+        Var::input("Zc_b", real!(CylinderFmu, zc_b), 0.0)
+            .unit("Pa.s/kg")
+            .describe("Line impedance at port B; <= 0 closes the port"),
+        Var::input("F_load", real!(CylinderFmu, f_load), 0.0).unit("N").describe("External load; positive opposes extension"),
+        Var::output("p_a", real!(CylinderFmu, p_a)).unit("Pa").describe("Pressure in chamber A").depends_on(STATE_KNOWNS),
+        Var::output("mdot_a", real!(CylinderFmu, mdot_a))
             .unit("kg/s")
             .describe("Mass flow out of chamber A into its tube")
             .depends_on(PORT_KNOWNS),
-        Var::output("p_b", |m| &mut m.p_b).unit("Pa").describe("Pressure in chamber B").depends_on(STATE_KNOWNS),
-        Var::output("mdot_b", |m| &mut m.mdot_b)
+        Var::output("p_b", real!(CylinderFmu, p_b)).unit("Pa").describe("Pressure in chamber B").depends_on(STATE_KNOWNS),
+        Var::output("mdot_b", real!(CylinderFmu, mdot_b))
             .unit("kg/s")
             .describe("Mass flow out of chamber B into its tube")
             .depends_on(PORT_KNOWNS),
-        Var::output("x", |m| &mut m.x).unit("m").describe("Piston position, 0 = retracted").depends_on(&["x0"]),
-        Var::output("v", |m| &mut m.v).unit("m/s").describe("Piston velocity").depends_on(&[]),
-        Var::output("F_pneumatic", |m| &mut m.f_pneumatic)
+        Var::output("x", real!(CylinderFmu, x)).unit("m").describe("Piston position, 0 = retracted").depends_on(&["x0"]),
+        Var::output("v", real!(CylinderFmu, v)).unit("m/s").describe("Piston velocity").depends_on(&[]),
+        Var::output("F_pneumatic", real!(CylinderFmu, f_pneumatic))
             .unit("N")
             .describe("p_a*A_A - p_b*A_B - p_atm*A_rod")
             .depends_on(STATE_KNOWNS),
-        Var::output("T_a", |m| &mut m.t_a).unit("K").describe("Air temperature in chamber A").depends_on(&["T"]),
-        Var::output("T_b", |m| &mut m.t_b).unit("K").describe("Air temperature in chamber B").depends_on(&["T"]),
-        Var::output("m_a", |m| &mut m.m_a).unit("kg").describe("Air mass in chamber A").depends_on(STATE_KNOWNS),
-        Var::output("m_b", |m| &mut m.m_b).unit("kg").describe("Air mass in chamber B").depends_on(STATE_KNOWNS),
-        Var::parameter("bore", |m| &mut m.params.bore, d.bore).unit("m").range(Range::Positive).describe("Bore"),
-        Var::parameter("rod", |m| &mut m.params.rod, d.rod)
+        Var::output("T_a", real!(CylinderFmu, t_a)).unit("K").describe("Air temperature in chamber A").depends_on(&["T"]),
+        Var::output("T_b", real!(CylinderFmu, t_b)).unit("K").describe("Air temperature in chamber B").depends_on(&["T"]),
+        Var::output("m_a", real!(CylinderFmu, m_a)).unit("kg").describe("Air mass in chamber A").depends_on(STATE_KNOWNS),
+        Var::output("m_b", real!(CylinderFmu, m_b)).unit("kg").describe("Air mass in chamber B").depends_on(STATE_KNOWNS),
+        Var::parameter("bore", real!(CylinderFmu, params.bore), d.bore).unit("m").range(Range::Positive).describe("Bore"),
+        Var::parameter("rod", real!(CylinderFmu, params.rod), d.rod)
             .unit("m")
             .range(Range::NonNegative)
             .describe("Rod diameter, less than the bore"),
-        Var::parameter("stroke", |m| &mut m.params.stroke, d.stroke).unit("m").range(Range::Positive).describe("Stroke"),
-        Var::parameter("V_dead_a", |m| &mut m.params.v_dead_a, d.v_dead_a)
+        Var::parameter("stroke", real!(CylinderFmu, params.stroke), d.stroke).unit("m").range(Range::Positive).describe("Stroke"),
+        Var::parameter("V_dead_a", real!(CylinderFmu, params.v_dead_a), d.v_dead_a)
             .unit("m3")
             .range(Range::Positive)
             .describe("Dead volume of chamber A"),
-        Var::parameter("V_dead_b", |m| &mut m.params.v_dead_b, d.v_dead_b)
+        Var::parameter("V_dead_b", real!(CylinderFmu, params.v_dead_b), d.v_dead_b)
             .unit("m3")
             .range(Range::Positive)
             .describe("Dead volume of chamber B"),
-        Var::parameter("mass", |m| &mut m.params.mass, d.mass).unit("kg").range(Range::Positive).describe("Moving mass"),
-        Var::parameter("b_viscous", |m| &mut m.params.b_viscous, d.b_viscous)
+        Var::parameter("mass", real!(CylinderFmu, params.mass), d.mass).unit("kg").range(Range::Positive).describe("Moving mass"),
+        Var::parameter("b_viscous", real!(CylinderFmu, params.b_viscous), d.b_viscous)
             .unit("N.s/m")
             .range(Range::NonNegative)
             .describe("Viscous friction"),
-        Var::parameter("F_coulomb", |m| &mut m.params.f_coulomb, d.f_coulomb)
+        Var::parameter("F_coulomb", real!(CylinderFmu, params.f_coulomb), d.f_coulomb)
             .unit("N")
             .range(Range::NonNegative)
             .describe("Coulomb friction"),
-        Var::parameter("v_stribeck", |m| &mut m.params.v_stribeck, d.v_stribeck)
+        Var::parameter("v_stribeck", real!(CylinderFmu, params.v_stribeck), d.v_stribeck)
             .unit("m/s")
             .range(Range::Positive)
             .describe("Velocity scale of the tanh regularized Coulomb friction"),
-        Var::parameter("k_stop", |m| &mut m.params.k_stop, d.k_stop)
+        Var::parameter("k_stop", real!(CylinderFmu, params.k_stop), d.k_stop)
             .unit("N/m")
             .range(Range::Positive)
             .describe("End-stop stiffness"),
-        Var::parameter("b_stop", |m| &mut m.params.b_stop, d.b_stop)
+        Var::parameter("b_stop", real!(CylinderFmu, params.b_stop), d.b_stop)
             .unit("N.s/m")
             .range(Range::NonNegative)
             .describe("End-stop damping"),
-        Var::parameter("alpha", |m| &mut m.params.alpha, d.alpha)
+        Var::parameter("alpha", real!(CylinderFmu, params.alpha), d.alpha)
             .range(Range::Between(1.0, 1.67))
             .describe("Polytropic exponent of compression"),
-        Var::parameter("alpha_in", |m| &mut m.params.alpha_in, d.alpha_in)
+        Var::parameter("alpha_in", real!(CylinderFmu, params.alpha_in), d.alpha_in)
             .range(Range::Between(1.0, 1.67))
             .describe("Polytropic exponent of charging"),
-        Var::parameter("alpha_out", |m| &mut m.params.alpha_out, d.alpha_out)
+        Var::parameter("alpha_out", real!(CylinderFmu, params.alpha_out), d.alpha_out)
             .range(Range::Between(1.0, 1.67))
             .describe("Polytropic exponent of discharging"),
-        Var::parameter("T", |m| &mut m.params.temperature, d.temperature)
+        Var::parameter("T", real!(CylinderFmu, params.temperature), d.temperature)
             .unit("K")
             .range(Range::Positive)
             .describe("Air temperature"),
-        Var::parameter("p_atm", |m| &mut m.params.p_atm, d.p_atm)
+        Var::parameter("p_atm", real!(CylinderFmu, params.p_atm), d.p_atm)
             .unit("Pa")
             .range(Range::Positive)
             .describe("Ambient pressure on the rod"),
-        Var::parameter("x0", |m| &mut m.params.x0, d.x0).unit("m").describe("Initial position, within the stroke"),
-        Var::parameter("p_a0", |m| &mut m.params.p_a0, d.p_a0)
+        Var::parameter("x0", real!(CylinderFmu, params.x0), d.x0).unit("m").describe("Initial position, within the stroke"),
+        Var::parameter("p_a0", real!(CylinderFmu, params.p_a0), d.p_a0)
             .unit("Pa")
             .describe("Initial pressure in A; <= 0 balances p_b0 and the start F_load"),
         Var::integer_parameter(
@@ -130,15 +134,15 @@ static VARIABLES: [Variable<CylinderFmu>; 38] = {
             1,
         )
         .describe("0: polytropic at constant temperature (Richer & Hurmuzlu), 1: energy equation with wall heat"),
-        Var::parameter("h_wall", |m| &mut m.params.h_wall, d.h_wall)
+        Var::parameter("h_wall", real!(CylinderFmu, params.h_wall), d.h_wall)
             .unit("W/(m2.K)")
             .range(Range::NonNegative)
             .describe("Wall heat-transfer coefficient of the energy equation; 0 is adiabatic"),
-        Var::parameter("T_wall", |m| &mut m.params.t_wall, d.t_wall)
+        Var::parameter("T_wall", real!(CylinderFmu, params.t_wall), d.t_wall)
             .unit("K")
             .range(Range::Positive)
             .describe("Wall temperature of the energy equation"),
-        Var::parameter("p_b0", |m| &mut m.params.p_b0, d.p_b0)
+        Var::parameter("p_b0", real!(CylinderFmu, params.p_b0), d.p_b0)
             .unit("Pa")
             .range(Range::Positive)
             .describe("Initial pressure in B"),

@@ -11,7 +11,7 @@ use fmi2_sys::Status;
 use crate::logger::{Category, Logger};
 use crate::model::{Context, Model, StepEnd};
 use crate::state::{self, Frame};
-use crate::variables::{Causality, Field, Kind, Variable};
+use crate::variables::{Causality, Field, Kind, RealField, Variable};
 
 /// The states of FMI 2.0 §4.2.4 that this framework can be in. It never
 /// runs asynchronously, so StepInProgress and StepCanceled do not occur.
@@ -87,9 +87,6 @@ pub struct Instance<M: Model> {
     init_checks: Checks<M>,
 }
 
-/// Where a static model keeps a Real variable.
-type RealField<M> = fn(&mut M) -> &mut f64;
-
 /// Real values to test for finiteness: fields, and value-store entries.
 struct Checks<M> {
     fields: Vec<RealField<M>>,
@@ -113,7 +110,7 @@ impl<M: Model> Checks<M> {
     fn all_finite(&self, model: &mut M) -> bool {
         let mut finite = true;
         for f in &self.fields {
-            finite &= f(model).is_finite();
+            finite &= f.get(model).is_finite();
         }
         if !self.slots.is_empty() {
             let reals = model.slots().reals;
@@ -333,7 +330,7 @@ impl<M: Model> Instance<M> {
 
     fn read(&mut self, field: Field<M>) -> Value {
         match field {
-            Field::Real(f) => Value::Real(*f(&mut self.model)),
+            Field::Real(f) => Value::Real(*f.get(&mut self.model)),
             Field::Integer { get, .. } => Value::Integer(get(&self.model)),
             Field::Boolean(f) => Value::Boolean(*f(&mut self.model)),
             Field::String(f) => Value::String(f(&mut self.model).clone()),
@@ -357,7 +354,7 @@ impl<M: Model> Instance<M> {
         }
         let (k, field) = self.field(vr)?;
         match field {
-            Field::Real(f) => Ok(*f(&mut self.model)),
+            Field::Real(f) => Ok(*f.get(&mut self.model)),
             Field::Slot(Kind::Real, slot) => Ok(self.model.slots().reals[slot]),
             _ => Err(self.wrong_type(k, vr, Kind::Real)),
         }
@@ -367,7 +364,7 @@ impl<M: Model> Instance<M> {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
             *out = match self.access.get((*vr as usize).wrapping_sub(1)) {
-                Some(Access { field: Field::Real(f), .. }) => *f(&mut self.model),
+                Some(Access { field: Field::Real(f), .. }) => *f.get(&mut self.model),
                 _ => self.real(*vr)?,
             };
         }
@@ -461,7 +458,7 @@ impl<M: Model> Instance<M> {
         let column = !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) as usize;
         for (vr, value) in vrs.iter().zip(values) {
             match self.access.get((*vr as usize).wrapping_sub(1)).and_then(|a| a.quick_set[column]) {
-                Some(f) if value.is_finite() => *f(&mut self.model) = *value,
+                Some(f) if value.is_finite() => *f.get(&mut self.model) = *value,
                 _ => self.set_real_checked(*vr, *value)?,
             }
         }
@@ -481,7 +478,7 @@ impl<M: Model> Instance<M> {
             self.in_range(k, value)?;
         }
         match field {
-            Field::Real(f) => *f(&mut self.model) = value,
+            Field::Real(f) => *f.get(&mut self.model) = value,
             Field::Slot(_, slot) => self.model.slots().reals[slot] = value,
             _ => unreachable!("writable checked the kind"),
         }
@@ -692,7 +689,7 @@ impl<M: Model> Instance<M> {
     fn name_nonfinite(&mut self) -> Result<(), String> {
         for &(k, field) in &self.results {
             let value = match field {
-                Field::Real(f) => *f(&mut self.model),
+                Field::Real(f) => *f.get(&mut self.model),
                 Field::Slot(_, slot) => self.model.slots().reals[slot],
                 _ => continue,
             };

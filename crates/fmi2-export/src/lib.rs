@@ -35,7 +35,7 @@ pub use fmi2_sys::Status;
 pub use instance::{Instance, Phase};
 pub use logger::{Category, Logger};
 pub use model::{Context, DefaultExperiment, Model, ModelInfo, Slots, StaticModel, StepEnd};
-pub use variables::{Range, Variable};
+pub use variables::{Range, RealField, Variable};
 
 /// The one symbol a library exports besides the 34 FMI functions: its
 /// modelDescription.xml as a C string, read by the packager.

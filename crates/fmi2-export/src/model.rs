@@ -180,7 +180,7 @@ pub trait StaticModel: Default + Clone + Serialize + DeserializeOwned + 'static 
         let mut model = Self::default();
         for var in Self::variables() {
             match (var.field, &var.start) {
-                (Field::Real(f), Some(Start::Real(v))) => *f(&mut model) = *v,
+                (Field::Real(f), Some(Start::Real(v))) => *f.get(&mut model) = *v,
                 (Field::Integer { set, .. }, Some(Start::Integer(v))) => set(&mut model, *v),
                 (Field::Boolean(f), Some(Start::Boolean(v))) => *f(&mut model) = *v,
                 (Field::String(f), Some(Start::String(v))) => *f(&mut model) = v.to_string(),
@@ -242,7 +242,7 @@ impl<T: StaticModel> Model for T {
             state_encoding(bytes.len()).deserialize(bytes).map_err(|e| format!("the model's state is corrupt: {e}"))?;
         for var in T::variables() {
             if let Field::Real(f) = var.field {
-                let value = *f(&mut candidate);
+                let value = *f.get(&mut candidate);
                 if !value.is_finite() {
                     return Err(format!("the state holds {value} for \"{}\"", var.name));
                 }

@@ -25,14 +25,14 @@ struct Integrator {
 type Var = Variable<Integrator>;
 
 static VARIABLES: [Variable<Integrator>; 8] = [
-    Var::parameter("gain", |m| &mut m.gain, 2.0).range(Range::Positive).unit("Hz"),
-    Var::parameter("limit", |m| &mut m.limit, 100.0),
-    Var::calculated_parameter("double_gain", |m| &mut m.double_gain).depends_on(&["gain"]).unit("Hz"),
+    Var::parameter("gain", real!(Integrator, gain), 2.0).range(Range::Positive).unit("Hz"),
+    Var::parameter("limit", real!(Integrator, limit), 100.0),
+    Var::calculated_parameter("double_gain", real!(Integrator, double_gain)).depends_on(&["gain"]).unit("Hz"),
     Var::integer_parameter("order", |m| m.order, |m, v| m.order = v, 1, 1, 3),
     Var::boolean_parameter("enabled", |m| &mut m.enabled, true),
     Var::string_parameter("label", |m| &mut m.label, "toy"),
-    Var::input("u", |m| &mut m.u, 1.0),
-    Var::output("y", |m| &mut m.y).depends_on(&["u", "gain"]),
+    Var::input("u", real!(Integrator, u), 1.0),
+    Var::output("y", real!(Integrator, y)).depends_on(&["u", "gain"]),
 ];
 
 const VR_GAIN: u32 = 1;
@@ -319,4 +319,25 @@ fn a_state_of_another_layout_is_refused_and_a_refused_state_changes_nothing() {
     huge[label_at..label_at + 8].copy_from_slice(&(1u64 << 40).to_le_bytes());
     let bad = inst.deserialize(&crate::state::write(&toy_guid(), 1, &frame, &huge)).unwrap();
     assert!(inst.restore(&bad).unwrap_err().contains("corrupt"));
+}
+
+/// `real!` names the very field of its path, through nested structs too.
+#[test]
+fn a_real_field_is_the_place_its_path_names() {
+    #[derive(Default)]
+    struct Inner {
+        _flag: bool,
+        b: f64,
+    }
+    #[derive(Default)]
+    struct Outer {
+        _a: u8,
+        inner: Inner,
+        c: f64,
+    }
+    let mut model = Outer::default();
+    *real!(Outer, inner.b).get(&mut model) = 1.5;
+    *real!(Outer, c).get(&mut model) = -2.0;
+    assert_eq!((model.inner.b, model.c), (1.5, -2.0));
+    assert_eq!(real!(Integrator, y).get(&mut Integrator { y: 7.0, ..Default::default() }), &7.0);
 }

@@ -3,11 +3,13 @@
 //! are all derived. Value references are positions (the independent `time`
 //! is 0, the table's entries are 1, 2, ...), so they cannot drift.
 //!
-//! A static model's table is a `static` array whose accessors point into the
-//! model (`|m| &mut m.params.bore`); a table built at run time (a packed
-//! system) points into the model's own value store instead ([`Field::Slot`]).
+//! A static model's table is a `static` array whose entries point into the
+//! model (`real!(Cylinder, params.bore)`, `|m| &mut m.enabled`); a table
+//! built at run time (a packed system) points into the model's own value
+//! store instead ([`Field::Slot`]).
 
 use std::borrow::Cow;
+use std::marker::PhantomData;
 
 /// FMI 2.0 causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,12 +53,59 @@ impl Variability {
 
 pub use fmi2_sys::Kind;
 
-/// Where a variable's value lives. Plain function pointers keep a static
-/// table `static` and the lookups branch-free. Integers go through a getter
-/// and a setter, so that the model may keep them as an enumeration or a
-/// `usize`; the setter sees only values within the variable's range.
+/// Where a static model keeps a Real: the byte offset of an `f64` field,
+/// so that a get or a set is one load or store, not a call. Made only by
+/// [`real!`](crate::real), which takes the offset of a field path that it
+/// also borrows as `&mut f64`.
+pub struct RealField<M> {
+    offset: usize,
+    model: PhantomData<fn(&mut M)>,
+}
+
+impl<M> Clone for RealField<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<M> Copy for RealField<M> {}
+
+impl<M> RealField<M> {
+    /// # Safety
+    /// `offset` is `offset_of!(M, path)` of a path `m.path` that borrows
+    /// as `&mut f64` for `m: &mut M`; [`real!`](crate::real) checks both.
+    #[doc(hidden)]
+    pub const unsafe fn at_offset(offset: usize) -> Self {
+        RealField { offset, model: PhantomData }
+    }
+
+    #[inline(always)]
+    pub fn get(self, model: &mut M) -> &mut f64 {
+        // SAFETY: by `at_offset`'s contract an f64 field lies at `offset` in
+        // every M: offset_of! reaches only struct fields (no enum variant,
+        // no pointer), and the field borrows, so it is aligned (a packed
+        // one would not). The borrow of `model` covers it.
+        unsafe { &mut *(model as *mut M).cast::<u8>().add(self.offset).cast::<f64>() }
+    }
+}
+
+/// The [`RealField`] of an `f64` field of a model: `real!(Valve, params.cd)`.
+#[macro_export]
+macro_rules! real {
+    ($model:ty, $($path:tt)+) => {{
+        // The path must borrow as an f64 of the model: that makes the offset sound.
+        const _: fn(&mut $model) -> &mut f64 = |m| &mut m.$($path)+;
+        // SAFETY: the offset of the path just checked.
+        unsafe { $crate::variables::RealField::<$model>::at_offset(::core::mem::offset_of!($model, $($path)+)) }
+    }};
+}
+
+/// Where a variable's value lives. Offsets and plain function pointers keep
+/// a static table `static` and the lookups branch-free. Integers go through
+/// a getter and a setter, so that the model may keep them as an enumeration
+/// or a `usize`; the setter sees only values within the variable's range.
 pub enum Field<M> {
-    Real(fn(&mut M) -> &mut f64),
+    Real(RealField<M>),
     Integer {
         get: fn(&M) -> i32,
         set: fn(&mut M, i32),
@@ -225,10 +274,10 @@ impl<M> Variable<M> {
 
 /// The constructors a table is written with: `Var::parameter(...)` for
 /// `type Var = Variable<MyModel>`, so that the accessors' closures know
-/// their model.
+/// their model; Reals are given as `real!(MyModel, field)`.
 impl<M> Variable<M> {
     /// A Real parameter with a start value.
-    pub const fn parameter(name: &'static str, field: fn(&mut M) -> &mut f64, start: f64) -> Self {
+    pub const fn parameter(name: &'static str, field: RealField<M>, start: f64) -> Self {
         let mut v = Self::new(name, Field::Real(field), Causality::Parameter, Variability::Fixed);
         put(&mut v.start, Some(Start::Real(start)));
         v
@@ -258,19 +307,19 @@ impl<M> Variable<M> {
     }
 
     /// A Real parameter the model computes from the others (read-only).
-    pub const fn calculated_parameter(name: &'static str, field: fn(&mut M) -> &mut f64) -> Self {
+    pub const fn calculated_parameter(name: &'static str, field: RealField<M>) -> Self {
         Self::new(name, Field::Real(field), Causality::CalculatedParameter, Variability::Fixed)
     }
 
     /// A continuous Real input with a start value.
-    pub const fn input(name: &'static str, field: fn(&mut M) -> &mut f64, start: f64) -> Self {
+    pub const fn input(name: &'static str, field: RealField<M>, start: f64) -> Self {
         let mut v = Self::new(name, Field::Real(field), Causality::Input, Variability::Continuous);
         put(&mut v.start, Some(Start::Real(start)));
         v
     }
 
     /// A continuous Real output, computed by the model.
-    pub const fn output(name: &'static str, field: fn(&mut M) -> &mut f64) -> Self {
+    pub const fn output(name: &'static str, field: RealField<M>) -> Self {
         Variable::new(name, Field::Real(field), Causality::Output, Variability::Continuous)
     }
 

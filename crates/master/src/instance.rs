@@ -223,8 +223,7 @@ impl Instance {
             )
         };
         let tracing = matches!(&env.logging, Logging::Echo(echo) if echo.trace);
-        let mut instance =
-            Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string(), watch: None, tracing };
+        let mut instance = Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string(), watch: None, tracing };
         if let Logging::Echo(echo) = &instance.env.logging {
             if echo.trace {
                 let outcome = if instance.component.is_null() { "NULL" } else { "an instance" };

@@ -5,7 +5,7 @@
 //! Mode if the inputs are set there, else at the first step with a valid
 //! input. Until then it outputs `c = p_atm` at both ends.
 
-use fmi2_export::{Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
+use fmi2_export::{real, Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 use crate::{End, Friction, Tube, TubeModel, TubeParams};
@@ -35,34 +35,43 @@ type Var = Variable<TubeFmu>;
 static VARIABLES: [Variable<TubeFmu>; 18] = {
     let d = TubeParams::DEFAULT;
     [
-        Var::input("p_a", |m| &mut m.p_a, 0.0)
+        Var::input("p_a", real!(TubeFmu, p_a), 0.0)
             .unit("Pa")
             .describe("Pressure reported at end a (valve side); <= 0: unconnected, a closed end"),
-        Var::input("mdot_a", |m| &mut m.mdot_a, 0.0).unit("kg/s").describe("Mass flow into the tube at end a"),
-        Var::input("p_b", |m| &mut m.p_b, 0.0)
+        Var::input("mdot_a", real!(TubeFmu, mdot_a), 0.0).unit("kg/s").describe("Mass flow into the tube at end a"),
+        Var::input("p_b", real!(TubeFmu, p_b), 0.0)
             .unit("Pa")
             .describe("Pressure reported at end b (cylinder side); <= 0: unconnected, a closed end"),
-        Var::input("mdot_b", |m| &mut m.mdot_b, 0.0).unit("kg/s").describe("Mass flow into the tube at end b"),
-        Var::output("c_a", |m| &mut m.c_a).unit("Pa").describe("Wave arriving at end a").depends_on(&["p_a", "p_b", "p_init"]),
-        Var::output("c_b", |m| &mut m.c_b).unit("Pa").describe("Wave arriving at end b").depends_on(&["p_a", "p_b", "p_init"]),
-        Var::output("Zc", |m| &mut m.zc)
+        Var::input("mdot_b", real!(TubeFmu, mdot_b), 0.0).unit("kg/s").describe("Mass flow into the tube at end b"),
+        Var::output("c_a", real!(TubeFmu, c_a))
+            .unit("Pa")
+            .describe("Wave arriving at end a")
+            .depends_on(&["p_a", "p_b", "p_init"]),
+        Var::output("c_b", real!(TubeFmu, c_b))
+            .unit("Pa")
+            .describe("Wave arriving at end b")
+            .depends_on(&["p_a", "p_b", "p_init"]),
+        Var::output("Zc", real!(TubeFmu, zc))
             .unit("Pa.s/kg")
             .describe("Characteristic impedance c/A for mass flow")
             .depends_on(&["diameter", "T"]),
-        Var::output("m_air", |m| &mut m.m_air)
+        Var::output("m_air", real!(TubeFmu, m_air))
             .unit("kg")
             .describe("Absolute air mass in the tube, including what is in transit in the coupling")
             .depends_on(&["p_a", "p_b", "p_init", "length", "diameter", "T"]),
-        Var::parameter("length", |m| &mut m.params.length, d.length).unit("m").range(Range::Positive).describe("Tube length"),
-        Var::parameter("diameter", |m| &mut m.params.diameter, d.diameter)
+        Var::parameter("length", real!(TubeFmu, params.length), d.length)
+            .unit("m")
+            .range(Range::Positive)
+            .describe("Tube length"),
+        Var::parameter("diameter", real!(TubeFmu, params.diameter), d.diameter)
             .unit("m")
             .range(Range::Positive)
             .describe("Inner diameter"),
-        Var::parameter("T", |m| &mut m.params.temperature, d.temperature)
+        Var::parameter("T", real!(TubeFmu, params.temperature), d.temperature)
             .unit("K")
             .range(Range::Positive)
             .describe("Air temperature"),
-        Var::parameter("mu", |m| &mut m.params.mu, d.mu).unit("Pa.s").range(Range::Positive).describe("Dynamic viscosity"),
+        Var::parameter("mu", real!(TubeFmu, params.mu), d.mu).unit("Pa.s").range(Range::Positive).describe("Dynamic viscosity"),
         Var::integer_parameter("model", |m| m.params.model as i32, |m, k| m.params.model = TubeModel::from_index(k), 0, 0, 2)
             .describe(
                 "0: distributed TLM segments with laminar resistance; 1: delay with attenuation (Richer & Hurmuzlu); \
@@ -88,7 +97,7 @@ static VARIABLES: [Variable<TubeFmu>; 18] = {
             1000,
         )
         .describe("Number of segments of model 0; 0: automatic, segments of at most a quarter wavelength at 1 kHz (2 to 20)"),
-        Var::parameter("p_init", |m| &mut m.p_init, 0.0)
+        Var::parameter("p_init", real!(TubeFmu, p_init), 0.0)
             .unit("Pa")
             .describe("Initial uniform pressure; <= 0 adopts the first valid end pressure (p_b before p_a)"),
         Var::boolean_parameter("lag_compensation", |m| &mut m.params.lag_compensation, d.lag_compensation)

@@ -2,7 +2,7 @@
 //! the physics. Each step moves the spool with the current held, then solves
 //! the port against the incoming wave for the spool's new position.
 
-use fmi2_export::{Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
+use fmi2_export::{real, Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 use crate::{AreaModel, Spool, Valve, ValveParams};
@@ -39,39 +39,41 @@ type Var = Variable<ValveFmu>;
 static VARIABLES: [Variable<ValveFmu>; 23] = {
     let d = ValveParams::DEFAULT;
     [
-        Var::input("i", |m| &mut m.i, 0.5).unit("A").describe("Coil current; i_max/2 closes the valve"),
-        Var::input("c", |m| &mut m.c, air::P_ATM).unit("Pa").describe("Incoming wave from the tube at port A"),
-        Var::input("Zc", |m| &mut m.zc, DEFAULT_ZC)
+        Var::input("i", real!(ValveFmu, i), 0.5).unit("A").describe("Coil current; i_max/2 closes the valve"),
+        Var::input("c", real!(ValveFmu, c), air::P_ATM).unit("Pa").describe("Incoming wave from the tube at port A"),
+        Var::input("Zc", real!(ValveFmu, zc), DEFAULT_ZC)
             .unit("Pa.s/kg")
             .describe("Line impedance at port A; <= 0 leaves the port unconnected (closed)"),
-        Var::output("p", |m| &mut m.p).unit("Pa").describe("Pressure at port A").depends_on(PORT_KNOWNS),
-        Var::output("mdot", |m| &mut m.mdot)
+        Var::output("p", real!(ValveFmu, p)).unit("Pa").describe("Pressure at port A").depends_on(PORT_KNOWNS),
+        Var::output("mdot", real!(ValveFmu, mdot))
             .unit("kg/s")
             .describe("Mass flow out of port A into the tube")
             .depends_on(PORT_KNOWNS),
-        Var::output("x_spool", |m| &mut m.x_spool).unit("m").describe("Spool position").depends_on(SPOOL_KNOWNS),
-        Var::output("mdot_supply", |m| &mut m.mdot_supply)
+        Var::output("x_spool", real!(ValveFmu, x_spool)).unit("m").describe("Spool position").depends_on(SPOOL_KNOWNS),
+        Var::output("mdot_supply", real!(ValveFmu, mdot_supply))
             .unit("kg/s")
             .describe("Signed mass flow from supply P to port A")
             .depends_on(PORT_KNOWNS),
-        Var::output("mdot_exhaust", |m| &mut m.mdot_exhaust)
+        Var::output("mdot_exhaust", real!(ValveFmu, mdot_exhaust))
             .unit("kg/s")
             .describe("Signed mass flow from port A to exhaust R")
             .depends_on(PORT_KNOWNS),
-        Var::parameter("p_supply", |m| &mut m.params.p_supply, d.p_supply)
+        Var::parameter("p_supply", real!(ValveFmu, params.p_supply), d.p_supply)
             .unit("Pa")
             .range(Range::Positive)
             .describe("Absolute supply pressure"),
-        Var::parameter("p_exhaust", |m| &mut m.params.p_exhaust, d.p_exhaust)
+        Var::parameter("p_exhaust", real!(ValveFmu, params.p_exhaust), d.p_exhaust)
             .unit("Pa")
             .range(Range::Positive)
             .describe("Absolute exhaust pressure"),
-        Var::parameter("T", |m| &mut m.params.temperature, d.temperature)
+        Var::parameter("T", real!(ValveFmu, params.temperature), d.temperature)
             .unit("K")
             .range(Range::Positive)
             .describe("Air temperature"),
-        Var::parameter("Cd", |m| &mut m.params.cd, d.cd).range(Range::Positive).describe("Discharge coefficient, at most 1"),
-        Var::parameter("A_max", |m| &mut m.params.a_max, d.a_max)
+        Var::parameter("Cd", real!(ValveFmu, params.cd), d.cd)
+            .range(Range::Positive)
+            .describe("Discharge coefficient, at most 1"),
+        Var::parameter("A_max", real!(ValveFmu, params.a_max), d.a_max)
             .unit("m2")
             .range(Range::Positive)
             .describe("Maximum effective area of each path"),
@@ -84,23 +86,23 @@ static VARIABLES: [Variable<ValveFmu>; 23] = {
             64,
         )
         .describe("Number of radial holes in the sleeve"),
-        Var::parameter("x_overlap", |m| &mut m.params.x_overlap, d.x_overlap)
+        Var::parameter("x_overlap", real!(ValveFmu, params.x_overlap), d.x_overlap)
             .unit("m")
             .range(Range::NonNegative)
             .describe("Overlap on each side of the closed centre (dead band)"),
-        Var::parameter("m_spool", |m| &mut m.params.m_spool, d.m_spool)
+        Var::parameter("m_spool", real!(ValveFmu, params.m_spool), d.m_spool)
             .unit("kg")
             .range(Range::Positive)
             .describe("Spool and armature mass"),
-        Var::parameter("k_spring", |m| &mut m.params.k_spring, d.k_spring)
+        Var::parameter("k_spring", real!(ValveFmu, params.k_spring), d.k_spring)
             .unit("N/m")
             .range(Range::Positive)
             .describe("Spring stiffness"),
-        Var::parameter("b_spool", |m| &mut m.params.b_spool, d.b_spool)
+        Var::parameter("b_spool", real!(ValveFmu, params.b_spool), d.b_spool)
             .unit("N.s/m")
             .range(Range::NonNegative)
             .describe("Spool viscous damping"),
-        Var::parameter("i_max", |m| &mut m.params.i_max, d.i_max)
+        Var::parameter("i_max", real!(ValveFmu, params.i_max), d.i_max)
             .unit("A")
             .range(Range::Positive)
             .describe("Current that drives the spool to x_max"),
@@ -113,15 +115,15 @@ static VARIABLES: [Variable<ValveFmu>; 23] = {
             1,
         )
         .describe("0: circular segments (eq. 2.14), 1: linear (eqs. 2.15-2.16)"),
-        Var::calculated_parameter("r_hole", |m| &mut m.r_hole)
+        Var::calculated_parameter("r_hole", real!(ValveFmu, r_hole))
             .unit("m")
             .describe("Hole radius sqrt(A_max/(n_holes*pi))")
             .depends_on(&["A_max", "n_holes"]),
-        Var::calculated_parameter("x_max", |m| &mut m.x_max)
+        Var::calculated_parameter("x_max", real!(ValveFmu, x_max))
             .unit("m")
             .describe("Spool stroke 2*(x_overlap + 2*r_hole)")
             .depends_on(&["A_max", "n_holes", "x_overlap"]),
-        Var::calculated_parameter("K_force", |m| &mut m.k_force)
+        Var::calculated_parameter("K_force", real!(ValveFmu, k_force))
             .describe("Coil force per ampere k_spring*x_max/i_max [N/A]")
             .depends_on(&["A_max", "n_holes", "x_overlap", "k_spring", "i_max"]),
     ]

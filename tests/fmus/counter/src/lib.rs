@@ -4,7 +4,7 @@
 //! gives y = NaN with fmi2OK, after crash_at kills the process with
 //! SIGSEGV, after abort_at aborts it (SIGABRT), after hang_at never returns.
 
-use fmi2_export::{Context, DefaultExperiment, ModelInfo, StaticModel, StepEnd, Variable};
+use fmi2_export::{real, Context, DefaultExperiment, ModelInfo, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -22,16 +22,18 @@ pub struct Counter {
 type Var = Variable<Counter>;
 
 static VARIABLES: [Variable<Counter>; 8] = [
-    Var::input("u", |m| &mut m.u, 1.0).describe("Rate"),
-    Var::output("y", |m| &mut m.y).describe("Integral of u").depends_on(&[]),
-    Var::parameter("fail_at", |m| &mut m.fail_at, 1e9).unit("s").describe("A step ending after this fails"),
-    Var::parameter("stop_at", |m| &mut m.stop_at, 1e9).unit("s").describe("A step ending after this ends the run"),
-    Var::parameter("nan_at", |m| &mut m.nan_at, 1e9).unit("s").describe("A step ending after this gives y = NaN with fmi2OK"),
-    Var::parameter("crash_at", |m| &mut m.crash_at, 1e9)
+    Var::input("u", real!(Counter, u), 1.0).describe("Rate"),
+    Var::output("y", real!(Counter, y)).describe("Integral of u").depends_on(&[]),
+    Var::parameter("fail_at", real!(Counter, fail_at), 1e9).unit("s").describe("A step ending after this fails"),
+    Var::parameter("stop_at", real!(Counter, stop_at), 1e9).unit("s").describe("A step ending after this ends the run"),
+    Var::parameter("nan_at", real!(Counter, nan_at), 1e9)
+        .unit("s")
+        .describe("A step ending after this gives y = NaN with fmi2OK"),
+    Var::parameter("crash_at", real!(Counter, crash_at), 1e9)
         .unit("s")
         .describe("A step ending after this kills the process (SIGSEGV)"),
-    Var::parameter("abort_at", |m| &mut m.abort_at, 1e9).unit("s").describe("A step ending after this aborts the process"),
-    Var::parameter("hang_at", |m| &mut m.hang_at, 1e9).unit("s").describe("A step ending after this never returns"),
+    Var::parameter("abort_at", real!(Counter, abort_at), 1e9).unit("s").describe("A step ending after this aborts the process"),
+    Var::parameter("hang_at", real!(Counter, hang_at), 1e9).unit("s").describe("A step ending after this never returns"),
 ];
 
 impl StaticModel for Counter {

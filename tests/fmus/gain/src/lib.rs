@@ -1,7 +1,7 @@
 //! A test FMU: y = k·(r − u), the error amplifier of a feedback loop. Not
 //! part of the rig: packing tests use it.
 
-use fmi2_export::{Context, DefaultExperiment, ModelInfo, StaticModel, StepEnd, Variable};
+use fmi2_export::{real, Context, DefaultExperiment, ModelInfo, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -15,10 +15,10 @@ pub struct Gain {
 type Var = Variable<Gain>;
 
 static VARIABLES: [Variable<Gain>; 4] = [
-    Var::input("r", |m| &mut m.r, 1.0).describe("Reference"),
-    Var::input("u", |m| &mut m.u, 0.0).describe("Feedback"),
-    Var::output("y", |m| &mut m.y).describe("k*(r - u) of the last step's inputs").depends_on(&["r", "u", "k"]),
-    Var::parameter("k", |m| &mut m.k, 2.0).describe("Gain"),
+    Var::input("r", real!(Gain, r), 1.0).describe("Reference"),
+    Var::input("u", real!(Gain, u), 0.0).describe("Feedback"),
+    Var::output("y", real!(Gain, y)).describe("k*(r - u) of the last step's inputs").depends_on(&["r", "u", "k"]),
+    Var::parameter("k", real!(Gain, k), 2.0).describe("Gain"),
 ];
 
 impl StaticModel for Gain {

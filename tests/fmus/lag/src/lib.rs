@@ -1,7 +1,7 @@
 //! A test FMU: the first-order lag τ·y' = u − y, integrated exactly over
 //! each step with u held. Not part of the rig: packing tests use it.
 
-use fmi2_export::{Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
+use fmi2_export::{real, Context, DefaultExperiment, ModelInfo, Range, StaticModel, StepEnd, Variable};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -15,10 +15,10 @@ pub struct Lag {
 type Var = Variable<Lag>;
 
 static VARIABLES: [Variable<Lag>; 4] = [
-    Var::input("u", |m| &mut m.u, 0.0).describe("Input"),
-    Var::output("y", |m| &mut m.y).describe("Output, lagging u").depends_on(&["y0"]),
-    Var::parameter("tau", |m| &mut m.tau, 0.1).unit("s").range(Range::Positive).describe("Time constant"),
-    Var::parameter("y0", |m| &mut m.y0, 0.0).describe("Initial output"),
+    Var::input("u", real!(Lag, u), 0.0).describe("Input"),
+    Var::output("y", real!(Lag, y)).describe("Output, lagging u").depends_on(&["y0"]),
+    Var::parameter("tau", real!(Lag, tau), 0.1).unit("s").range(Range::Positive).describe("Time constant"),
+    Var::parameter("y0", real!(Lag, y0), 0.0).describe("Initial output"),
 ];
 
 impl StaticModel for Lag {
