@@ -80,9 +80,15 @@ fn cache_root() -> Result<PathBuf, Error> {
         .ok_or_else(|| Error::new("cannot find a cache folder: set XDG_CACHE_HOME or HOME"))?;
     let ours = base.join("fmimaster");
     let root = ours.join("unpacked");
-    std::fs::create_dir_all(&root).map_err(|e| Error::new(format!("cannot create the cache {}: {e}", root.display())))?;
-    std::fs::set_permissions(&ours, std::fs::Permissions::from_mode(0o700))
-        .map_err(|e| Error::new(format!("cannot make {} private: {e}", ours.display())))?;
+    if !root.is_dir() {
+        std::fs::create_dir_all(&root).map_err(|e| Error::new(format!("cannot create the cache {}: {e}", root.display())))?;
+    }
+    // Changed only when it must be: a chmod is a metadata write, every run.
+    let private = std::fs::metadata(&ours).is_ok_and(|m| m.permissions().mode() & 0o777 == 0o700);
+    if !private {
+        std::fs::set_permissions(&ours, std::fs::Permissions::from_mode(0o700))
+            .map_err(|e| Error::new(format!("cannot make {} private: {e}", ours.display())))?;
+    }
     Ok(root)
 }
 

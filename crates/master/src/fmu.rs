@@ -1,7 +1,9 @@
 //! Importing an FMU: its modelDescription (quick-xml and serde), and its
 //! shared library with every fmi2 function resolved through its type.
 
+use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Deserialize;
 
@@ -565,8 +567,30 @@ impl ModelDescription {
 /// A loaded FMU binary and its 34 functions.
 pub struct Library {
     pub functions: fmi2_sys::Functions,
-    /// Kept loaded while the functions are in use; dropped last.
-    _library: libloading::Library,
+    /// Kept loaded while the functions are in use; closed when the Library
+    /// drops, unless [`leave_libraries_loaded`] was called.
+    library: ManuallyDrop<libloading::Library>,
+}
+
+/// Set by a program whose process ends with its work (the `master` CLI).
+static LEAVE_LOADED: AtomicBool = AtomicBool::new(false);
+
+/// Leaves every FMU library loaded when its last instance is gone, for the
+/// kernel to unmap when the process exits. dlclose unmaps each library's
+/// segments one by one, which cost the CLI a sixth of its start-up (1 ms
+/// of 6). A process that loads the same FMU again gets the same mapping.
+pub fn leave_libraries_loaded() {
+    LEAVE_LOADED.store(true, Ordering::Relaxed);
+}
+
+impl Drop for Library {
+    fn drop(&mut self) {
+        if !LEAVE_LOADED.load(Ordering::Relaxed) {
+            // SAFETY: dropped once, here, and `functions` (which point into
+            // the library) go with this Library.
+            unsafe { ManuallyDrop::drop(&mut self.library) };
+        }
+    }
 }
 
 /// Checks that a file is a 64-bit x86-64 ELF shared object whose headers
@@ -639,7 +663,7 @@ impl Library {
         // standard's signatures, which fmi2-sys declares.
         let functions = unsafe { fmi2_sys::Functions::load(&library) }
             .map_err(|missing| Error::new(format!("{} does not export {}", path.display(), missing.join(", "))))?;
-        Ok(Library { functions, _library: library })
+        Ok(Library { functions, library: ManuallyDrop::new(library) })
     }
 }
 
