@@ -39,6 +39,17 @@ impl CsvWriter {
     }
 }
 
+/// A results file made anew. An old file at the path is unlinked first,
+/// not truncated: ext4 writes back a file that was truncated and rewritten
+/// when it is closed, which cost a run about 0.7 ms. A symbolic link is
+/// written through, as before.
+fn fresh_file(path: &Path) -> Result<std::fs::File, Error> {
+    if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file()) {
+        let _ = std::fs::remove_file(path);
+    }
+    std::fs::File::create(path).map_err(|e| Error::new(format!("cannot create {}: {e}", path.display())))
+}
+
 impl Observer for CsvWriter {
     fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
         let mut header = csv::Writer::from_writer(Vec::new());
@@ -46,8 +57,7 @@ impl Observer for CsvWriter {
             .write_record(std::iter::once("time").chain(columns.iter().map(|c| c.name.as_str())))
             .map_err(|e| self.failed(e))?;
         let header = header.into_inner().map_err(|e| self.failed(e))?;
-        let mut file =
-            std::fs::File::create(&self.path).map_err(|e| Error::new(format!("cannot create {}: {e}", self.path.display())))?;
+        let mut file = fresh_file(&self.path)?;
         file.write_all(&header).map_err(|e| self.failed(e))?;
         self.rows = Some(RowWriter::start(file, columns.len() + 1, self.own_thread));
         Ok(())
@@ -315,7 +325,7 @@ impl Observer for MatWriter {
     fn start(&mut self, columns: &[Column]) -> Result<(), Error> {
         self.columns = std::iter::once("time".to_string()).chain(columns.iter().map(|c| c.name.clone())).collect();
         // Fail now, not after the run, if the file cannot be written.
-        std::fs::File::create(&self.path).map_err(|e| Error::new(format!("cannot create {}: {e}", self.path.display())))?;
+        fresh_file(&self.path)?;
         Ok(())
     }
 
