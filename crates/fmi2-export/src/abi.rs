@@ -75,10 +75,16 @@ unsafe fn slice<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], S
         return Ok(&[]);
     }
     if ptr.is_null() {
-        return Err(format!("{what} is a null pointer"));
+        return Err(null_pointer(what));
     }
     // SAFETY: non-null, and the caller promises n valid elements.
     Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
+
+#[cold]
+#[inline(never)]
+fn null_pointer(what: &str) -> String {
+    format!("{what} is a null pointer")
 }
 
 /// # Safety
@@ -88,7 +94,7 @@ unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut 
         return Ok(&mut []);
     }
     if ptr.is_null() {
-        return Err(format!("{what} is a null pointer"));
+        return Err(null_pointer(what));
     }
     // SAFETY: non-null, and the caller promises n valid, unaliased elements.
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
@@ -98,14 +104,14 @@ unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut 
 /// A non-null `ptr` must be valid for writes during `'a`.
 unsafe fn out_ptr<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T, String> {
     // SAFETY: as_mut checks for null; the caller promises validity otherwise.
-    unsafe { ptr.as_mut() }.ok_or_else(|| format!("{what} is a null pointer"))
+    unsafe { ptr.as_mut() }.ok_or_else(|| null_pointer(what))
 }
 
 /// # Safety
 /// A non-null `ptr` must be a NUL-terminated string.
 unsafe fn string(ptr: *const c_char, what: &str) -> Result<String, String> {
     if ptr.is_null() {
-        return Err(format!("{what} is a null pointer"));
+        return Err(null_pointer(what));
     }
     // SAFETY: non-null and NUL-terminated, as the caller promises.
     Ok(unsafe { CStr::from_ptr(ptr) }.to_string_lossy().into_owned())

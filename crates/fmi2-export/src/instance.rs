@@ -78,6 +78,12 @@ pub struct Instance<M: Model> {
     /// Per value reference − 1: where the value lives and when it may be
     /// set, resolved once so that a get or set is an index and a mask test.
     access: Vec<Access<M>>,
+    /// Per value reference − 1: the Real field a get reads, or None for
+    /// anything else; the same for a set of a finite value that needs no
+    /// other check, per column of [`Access::settable`]. Dense, so that the
+    /// common get or set is an index, a test and a load or store.
+    quick_get: Vec<Option<RealField<M>>>,
+    quick_set: [Vec<Option<RealField<M>>>; 2],
     /// The Real outputs, checked after every step, then the calculated
     /// parameters, checked after initialization too: table position and
     /// where each lives.
@@ -130,9 +136,6 @@ struct Access<M> {
     /// A parameter with a range: checked as it is set, so that the error
     /// names the setter (inputs are checked at initialization and by the model).
     ranged: bool,
-    /// Per column of `settable`: the Real field when a set of a finite
-    /// value needs no other check.
-    quick_set: [Option<RealField<M>>; 2],
 }
 
 /// A function body's result: its status, or the message of an fmi2Error.
@@ -141,18 +144,21 @@ type Outcome = Result<Status, String>;
 impl<M: Model> Instance<M> {
     pub fn new(model: M, logger: Logger, guid: String, resources: Option<PathBuf>) -> Self {
         let table = model.variables();
-        let access = table
+        let access: Vec<Access<M>> = table
             .iter()
             .map(|v| {
                 let settable = [v.settable(true), v.settable(false)];
                 let ranged = v.causality == Causality::Parameter && v.range != crate::variables::Range::Any;
-                let quick = |column: usize| match v.field {
-                    Field::Real(f) if settable[column] && !ranged => Some(f),
-                    _ => None,
-                };
-                Access { field: v.field, settable, ranged, quick_set: [quick(0), quick(1)] }
+                Access { field: v.field, settable, ranged }
             })
             .collect();
+        let real = |a: &Access<M>| match a.field {
+            Field::Real(f) => Some(f),
+            _ => None,
+        };
+        let quick_get = access.iter().map(real).collect();
+        let quick_set =
+            [0, 1].map(|column| access.iter().map(|a| real(a).filter(|_| a.settable[column] && !a.ranged)).collect::<Vec<_>>());
         let real = |causality: Causality| -> Vec<(usize, Field<M>)> {
             table
                 .iter()
@@ -178,6 +184,8 @@ impl<M: Model> Instance<M> {
             states: HashSet::new(),
             strings: Vec::new(),
             access,
+            quick_get,
+            quick_set,
             results,
             step_checks,
             init_checks,
@@ -363,8 +371,8 @@ impl<M: Model> Instance<M> {
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Outcome {
         self.refresh()?;
         for (vr, out) in vrs.iter().zip(values.iter_mut()) {
-            *out = match self.access.get((*vr as usize).wrapping_sub(1)) {
-                Some(Access { field: Field::Real(f), .. }) => *f.get(&mut self.model),
+            *out = match self.quick_get.get((*vr as usize).wrapping_sub(1)) {
+                Some(Some(f)) => *f.get(&mut self.model),
                 _ => self.real(*vr)?,
             };
         }
@@ -457,8 +465,8 @@ impl<M: Model> Instance<M> {
         // index and two tests; anything else goes the slow way for its message.
         let column = !matches!(self.phase, Phase::Instantiated | Phase::InitializationMode) as usize;
         for (vr, value) in vrs.iter().zip(values) {
-            match self.access.get((*vr as usize).wrapping_sub(1)).and_then(|a| a.quick_set[column]) {
-                Some(f) if value.is_finite() => *f.get(&mut self.model) = *value,
+            match self.quick_set[column].get((*vr as usize).wrapping_sub(1)) {
+                Some(Some(f)) if value.is_finite() => *f.get(&mut self.model) = *value,
                 _ => self.set_real_checked(*vr, *value)?,
             }
         }

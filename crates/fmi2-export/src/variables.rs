@@ -10,6 +10,7 @@
 
 use std::borrow::Cow;
 use std::marker::PhantomData;
+use std::num::NonZeroU32;
 
 /// FMI 2.0 causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,7 +59,8 @@ pub use fmi2_sys::Kind;
 /// [`real!`](crate::real), which takes the offset of a field path that it
 /// also borrows as `&mut f64`.
 pub struct RealField<M> {
-    offset: usize,
+    /// The offset + 1, so that an `Option<RealField>` takes four bytes.
+    offset: NonZeroU32,
     model: PhantomData<fn(&mut M)>,
 }
 
@@ -76,7 +78,11 @@ impl<M> RealField<M> {
     /// as `&mut f64` for `m: &mut M`; [`real!`](crate::real) checks both.
     #[doc(hidden)]
     pub const unsafe fn at_offset(offset: usize) -> Self {
-        RealField { offset, model: PhantomData }
+        assert!(offset < u32::MAX as usize, "a model's Real fields lie within its first 4 GiB");
+        match NonZeroU32::new(offset as u32 + 1) {
+            Some(offset) => RealField { offset, model: PhantomData },
+            None => unreachable!(),
+        }
     }
 
     #[inline(always)]
@@ -85,7 +91,7 @@ impl<M> RealField<M> {
         // every M: offset_of! reaches only struct fields (no enum variant,
         // no pointer), and the field borrows, so it is aligned (a packed
         // one would not). The borrow of `model` covers it.
-        unsafe { &mut *(model as *mut M).cast::<u8>().add(self.offset).cast::<f64>() }
+        unsafe { &mut *(model as *mut M).cast::<u8>().add(self.offset.get() as usize - 1).cast::<f64>() }
     }
 }
 
