@@ -160,8 +160,13 @@ impl CylinderParams {
 
     /// Friction force and its slope: b·v + F_c·tanh(v/v_s). No Stribeck term.
     pub fn friction(&self, v: f64) -> (f64, f64) {
-        let t = (v / self.v_stribeck).tanh();
-        (self.b_viscous * v + self.f_coulomb * t, self.b_viscous + self.f_coulomb * (1.0 - t * t) / self.v_stribeck)
+        self.friction_with(v, 1.0 / self.v_stribeck)
+    }
+
+    /// [`CylinderParams::friction`] with 1/v_s given.
+    fn friction_with(&self, v: f64, inv_v_stribeck: f64) -> (f64, f64) {
+        let t = (v * inv_v_stribeck).tanh();
+        (self.b_viscous * v + self.f_coulomb * t, self.b_viscous + self.f_coulomb * (1.0 - t * t) * inv_v_stribeck)
     }
 
     /// End-stop force and its slopes in x and v: a spring-damper that only pushes.
@@ -297,17 +302,18 @@ impl Cylinder {
         self.ports = [a, b];
         let n = (h / MAX_SUBSTEP).ceil().max(1.0);
         let dt = h / n;
+        let fixed = Fixed::new(&self.params, &self.ports);
         for _ in 0..n as usize {
-            self.substep(dt, f_load);
+            self.substep(dt, f_load, &fixed);
         }
     }
 
-    fn substep(&mut self, dt: f64, f_load: f64) {
+    fn substep(&mut self, dt: f64, f_load: f64, fixed: &Fixed) {
         let p = self.params;
         let rt = air::R * p.temperature;
         // 1. The piston, linearly implicit in friction and stops.
         let f_pneumatic = self.f_pneumatic();
-        let (friction, friction_slope) = p.friction(self.v);
+        let (friction, friction_slope) = p.friction_with(self.v, fixed.inv_v_stribeck);
         let (stop, stop_dx, stop_dv) = p.stop_force(self.x, self.v);
         let force = f_pneumatic - f_load - friction + stop;
         let jv = -friction_slope + stop_dv;
@@ -333,7 +339,7 @@ impl Cylinder {
         self.v = v_new;
         match p.thermal_model {
             ThermalModel::Polytropic => self.chambers_polytropic(x_old, dt, rt),
-            ThermalModel::Energy => self.chambers_energy(x_old, dt),
+            ThermalModel::Energy => self.chambers_energy(x_old, dt, fixed),
         }
     }
 
@@ -360,22 +366,47 @@ impl Cylinder {
         self.m_b = self.p_b * p.volume_b(self.x) / rt;
     }
 
-    fn chambers_energy(&mut self, x_old: f64, dt: f64) {
+    fn chambers_energy(&mut self, x_old: f64, dt: f64, fixed: &Fixed) {
         let p = self.params;
+        let x = self.x.clamp(0.0, p.stroke);
         let volumes = [
-            (p.volume_a(x_old), p.volume_a(self.x), p.wall_area_a(self.x)),
-            (p.volume_b(x_old), p.volume_b(self.x), p.wall_area_b(self.x)),
+            (p.volume_a(x_old), p.volume_a(self.x), fixed.wall_a[0] + fixed.wall_a[1] * x),
+            (p.volume_b(x_old), p.volume_b(self.x), fixed.wall_b[0] - fixed.wall_b[1] * x),
         ];
         for (k, (v0, v1, wall)) in volumes.into_iter().enumerate() {
             let (pressure, mass, temperature) =
                 if k == 0 { (self.p_a, self.m_a, self.t_a) } else { (self.p_b, self.m_b, self.t_b) };
             let chamber = Chamber { p: pressure, m: mass, t: temperature };
-            let chamber = chamber.step(&p, v0, v1, wall, self.ports[k], dt, &mut self.balance, k);
+            let chamber = chamber.step(&p, v0, v1, wall, self.ports[k], fixed.inv_zc[k], dt, &mut self.balance, k);
             if k == 0 {
                 (self.p_a, self.m_a, self.t_a) = (chamber.p, chamber.m, chamber.t);
             } else {
                 (self.p_b, self.m_b, self.t_b) = (chamber.p, chamber.m, chamber.t);
             }
+        }
+    }
+}
+
+/// What a step's sub-steps share: reciprocals and the walls' affine areas,
+/// so that a sub-step divides 10 times instead of 21 (divisions are what
+/// its time waits on).
+struct Fixed {
+    inv_v_stribeck: f64,
+    /// 1/Zc of each port (0 for a closed one, which is never used).
+    inv_zc: [f64; 2],
+    /// Wall areas at x in the stroke: a[0] + a[1]·x, and b[0] − b[1]·x.
+    wall_a: [f64; 2],
+    wall_b: [f64; 2],
+}
+
+impl Fixed {
+    fn new(p: &CylinderParams, ports: &[Port; 2]) -> Fixed {
+        let inv = |zc: f64| if zc > 0.0 { 1.0 / zc } else { 0.0 };
+        Fixed {
+            inv_v_stribeck: 1.0 / p.v_stribeck,
+            inv_zc: [inv(ports[0].zc), inv(ports[1].zc)],
+            wall_a: [p.wall_area_a(0.0), std::f64::consts::PI * p.bore],
+            wall_b: [p.wall_area_b(0.0), std::f64::consts::PI * (p.bore + p.rod)],
         }
     }
 }
@@ -424,45 +455,47 @@ impl Chamber {
         v1: f64,
         wall: f64,
         port: Port,
+        inv_zc: f64,
         dt: f64,
         balance: &mut Balance,
         k: usize,
     ) -> Chamber {
-        let kappa = air::KAPPA;
-        let r = air::R;
-        let cv = r / (kappa - 1.0);
+        const KAPPA: f64 = air::KAPPA;
+        const R: f64 = air::R;
+        const CV: f64 = R / (KAPPA - 1.0);
         let Chamber { mut p, m, mut t } = self;
+        let (inv_v1, inv_m) = (1.0 / v1, 1.0 / m);
         // Isentropic compression: p·V^κ constant; the gas does (p0·V0 − p1·V1)/(κ − 1) of work.
         if v1 != v0 {
-            let p1 = p * ratio_power(v0 / v1, kappa);
-            balance.work[k] += (p * v0 - p1 * v1) / (kappa - 1.0);
+            let p1 = p * ratio_power(v0 * inv_v1, KAPPA);
+            balance.work[k] += (p * v0 - p1 * v1) * (1.0 / (KAPPA - 1.0));
             p = p1;
-            t = p * v1 / (m * r);
+            t = p * v1 * inv_m * (1.0 / R);
         }
         // Wall heat at fixed volume, exactly: T → T_wall + (T − T_wall)·exp(−h·A·dt/(m·c_v)).
         if params.h_wall > 0.0 {
-            let t1 = params.t_wall + (t - params.t_wall) * exp_small(-params.h_wall * wall * dt / (m * cv));
-            balance.heat[k] += m * cv * (t1 - t);
+            let t1 = params.t_wall + (t - params.t_wall) * exp_small(-params.h_wall * wall * dt * inv_m * (1.0 / CV));
+            balance.heat[k] += m * CV * (t1 - t);
             t = t1;
-            p = m * r * t / v1;
+            p = m * R * t * inv_v1;
         }
         let mut m = m;
         if port.zc > 0.0 {
             // With the source temperature held, dp/dt = κ·R·T_src·(c − p)/(V·Zc): exact.
             let t_source = if port.c > p { params.temperature } else { t };
-            let rate = kappa * r * t_source / (v1 * port.zc);
+            let rate = KAPPA * R * t_source * inv_v1 * inv_zc;
             let dp = (port.c - p) * -(-rate * dt).exp_m1();
-            let dm = v1 * dp / (kappa * r * t_source);
-            let u = m * cv * t + cv * kappa * t_source * dm;
+            let dm = v1 * dp / (KAPPA * R * t_source);
+            let u = m * CV * t + CV * KAPPA * t_source * dm;
             balance.mass_in[k] += dm;
-            balance.enthalpy_in[k] += cv * kappa * t_source * dm;
+            balance.enthalpy_in[k] += CV * KAPPA * t_source * dm;
             m += dm;
             p += dp;
-            t = u / (m * cv);
+            t = u / (m * CV);
         }
         if p < P_FLOOR {
             // A port that drains the chamber below the floor: refill at the chamber's temperature, booked.
-            let added = (P_FLOOR - p) * v1 / (r * t);
+            let added = (P_FLOOR - p) * v1 / (R * t);
             balance.floor[k] += added;
             m += added;
             p = P_FLOOR;
