@@ -208,3 +208,20 @@ fn the_volume_ratio_power_matches_powf_to_rounding() {
         assert_eq!(cylinder::ratio_power(1.5, n), 1.5f64.powf(n));
     }
 }
+
+#[test]
+fn the_port_exchange_exponential_matches_expm1_to_rounding() {
+    let mut worst: f64 = 0.0;
+    for k in -100_000..=100_000 {
+        let x = k as f64 * 0.4999e-6;
+        let (fast, exact) = (cylinder::exp_m1_small(x), x.exp_m1());
+        if x != 0.0 {
+            worst = worst.max(((fast - exact) / exact).abs());
+        }
+        assert!((fast - exact).abs() <= 2.0 * f64::EPSILON * exact.abs(), "e^{x} − 1: {fast} against {exact}");
+    }
+    println!("worst relative difference {worst:e}");
+    for x in [-0.5, 0.05, -0.05, -2.0, 0.0] {
+        assert_eq!(cylinder::exp_m1_small(x), x.exp_m1());
+    }
+}
