@@ -412,27 +412,36 @@ impl Fixed {
 }
 
 /// r^n for a volume ratio r. A sub-step changes a volume by far less than
-/// 0.1 %, where the binomial series to the fifth power is exact to
-/// rounding (the next term is below 1e-17 relative) at a tenth of powf's
-/// cost; powf takes the rest.
+/// 0.1 %, where the binomial series to the fifth power (the next term is
+/// below 1e-17 relative) agrees with powf to 2 ulps (tested) at a tenth of
+/// its cost; powf takes the rest.
 pub fn ratio_power(r: f64, n: f64) -> f64 {
     // Exact: r lies within [0.5, 2] here (Sterbenz).
     let d = r - 1.0;
     if d.abs() >= 1e-3 {
         return r.powf(n);
     }
-    let term = |k: f64, inner: f64| 1.0 + d * (n - k) / (k + 1.0) * inner;
-    term(0.0, term(1.0, term(2.0, term(3.0, term(4.0, 1.0)))))
+    // The binomial coefficients C(n, k), constants once inlined with n = κ,
+    // summed in Estrin's order so that the multiplications overlap.
+    let c1 = n;
+    let c2 = c1 * (n - 1.0) * 0.5;
+    let c3 = c2 * (n - 2.0) * (1.0 / 3.0);
+    let c4 = c3 * (n - 3.0) * 0.25;
+    let c5 = c4 * (n - 4.0) * 0.2;
+    let d2 = d * d;
+    (1.0 + c1 * d) + d2 * ((c2 + c3 * d) + d2 * (c4 + c5 * d))
 }
 
 /// e^x for the wall's heat exchange over a sub-step, where |x| is of the
-/// order of 1e-5: below 1e-3 the series to x⁵ is exact to rounding (the
-/// next term is below 2e-21) at a fifth of exp's cost; exp takes the rest.
+/// order of 1e-5: below 1e-3 the series to x⁵ (the next term is below
+/// 2e-21), in Estrin's order, agrees with exp to 1 ulp (tested) at a fifth
+/// of its cost; exp takes the rest.
 pub fn exp_small(x: f64) -> f64 {
     if x.abs() >= 1e-3 {
         return x.exp();
     }
-    1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0)))))
+    let x2 = x * x;
+    (1.0 + x) + x2 * ((0.5 + x * (1.0 / 6.0)) + x2 * ((1.0 / 24.0) + x * (1.0 / 120.0)))
 }
 
 /// e^x − 1 for a port's exchange over a sub-step, where |x| is about
