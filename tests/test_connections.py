@@ -3,6 +3,7 @@ Boolean and Integer mappings and unit conversion on connections (of a
 third-party-style C FMU, tests/c/switch_fmu.c), parameter mappings (.ssm)
 and parameter values in other units, and the refusals for what does not fit."""
 
+import csv
 import json
 import shutil
 import subprocess
@@ -503,3 +504,45 @@ def test_a_signal_dictionary_carries_each_entry_from_its_writer_to_every_reader(
          "joins two signal dictionary connectors"),
     ]:
         refused(master("run", dictionary_system(tmp_path, connections, dictionary), check=False), words)
+
+
+def once_per_process_gain(path):
+    """The gain FMU, declaring canBeInstantiatedOnlyOncePerProcess."""
+    with zipfile.ZipFile(REPO / "target" / "test-fmus" / "gain.fmu") as src, zipfile.ZipFile(path, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                assert 'canBeInstantiatedOnlyOncePerProcess="false"' in text
+                data = text.replace('canBeInstantiatedOnlyOncePerProcess="false"',
+                                    'canBeInstantiatedOnlyOncePerProcess="true"').encode()
+            dst.writestr(item, data)
+
+
+def test_an_fmu_that_allows_one_instance_per_process_gets_one(tmp_path):
+    ssd = connected_system(tmp_path)
+    master("pack", ssd, "--out", tmp_path / "two.fmu")
+    from fmpy import read_model_description
+    assert not read_model_description(str(tmp_path / "two.fmu")).coSimulation.canBeInstantiatedOnlyOncePerProcess
+    once_per_process_gain(tmp_path / "gain.fmu")
+    refused(master("run", ssd, "--stop-time", 0.05, "--step", 0.01, check=False),
+            'gain.fmu declares canBeInstantiatedOnlyOncePerProcess="true", and its instance "a" is alive')
+    # One instance runs; packed, the system declares the same of itself.
+    single = tmp_path / "single.ssd"
+    single.write_text(CONNECTED_SSD.replace('      <ssd:Component name="b" source="gain.fmu"/>\n', "").replace(
+        "{connections}", '<ssd:Connection startConnector="gain" endElement="a" endConnector="k"/>'
+                         '<ssd:Connection startElement="a" startConnector="y" endConnector="result"/>'))
+    master("run", single, "--stop-time", 0.05, "--step", 0.01, "--output", tmp_path / "o.csv")
+    np.testing.assert_allclose(read_csv(tmp_path / "o.csv")["result"][1:], 4 * 1.0)
+    master("pack", single, "--out", tmp_path / "one.fmu")
+    assert read_model_description(str(tmp_path / "one.fmu")).coSimulation.canBeInstantiatedOnlyOncePerProcess
+    # A study's threads share the process: refused; one job runs every case.
+    study = tmp_path / "study.toml"
+    study.write_text(f'system = "{single}"\nstop_time = 0.05\nstep = 0.01\n[[grid]]\nvariable = "a.k"\nvalues = [1.0, 3.0]\n'
+                     '[[metric]]\nname = "y"\nkind = "final"\nsignal = "a.y"\n')
+    refused(master("study", study, "--out", tmp_path / "threads", "--jobs", 2, check=False),
+            "cannot run on threads of one process")
+    master("study", study, "--out", tmp_path / "serial", "--jobs", 1)
+    with open(tmp_path / "serial" / "results.csv") as f:
+        finals = [float(row["y"]) for row in csv.DictReader(f)]
+    assert finals == [1.0, 3.0], finals

@@ -27,6 +27,9 @@ pub struct ModelInfo {
     pub can_handle_variable_step: bool,
     /// Whether FMU states can be taken, set and serialized.
     pub can_get_and_set_state: bool,
+    /// canBeInstantiatedOnlyOncePerProcess: a packed system holding an FMU
+    /// that says so says so too.
+    pub once_per_process: bool,
 }
 
 impl ModelInfo {
@@ -46,6 +49,7 @@ impl ModelInfo {
             state_layout,
             can_handle_variable_step: true,
             can_get_and_set_state: true,
+            once_per_process: false,
         }
     }
 }

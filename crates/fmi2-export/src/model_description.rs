@@ -139,7 +139,7 @@ fn render<M: Model>(model: &M, guid: &str) -> Vec<u8> {
             ("canInterpolateInputs", "false"),
             ("maxOutputDerivativeOrder", "0"),
             ("canRunAsynchronuously", "false"),
-            ("canBeInstantiatedOnlyOncePerProcess", "false"),
+            ("canBeInstantiatedOnlyOncePerProcess", yes_no(info.once_per_process)),
             ("canNotUseMemoryManagementFunctions", "true"),
             ("canGetAndSetFMUstate", yes_no(info.can_get_and_set_state)),
             ("canSerializeFMUstate", yes_no(info.can_get_and_set_state)),

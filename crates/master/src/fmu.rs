@@ -97,6 +97,7 @@ fn read_element(e: &quick_xml::events::BytesStart, path: &[String], md: &mut Opt
                 can_handle_variable_step: boolean(&a, "canHandleVariableCommunicationStepSize", at)?,
                 can_get_and_set_state: boolean(&a, "canGetAndSetFMUstate", at)?,
                 can_serialize_state: boolean(&a, "canSerializeFMUstate", at)?,
+                once_per_process: boolean(&a, "canBeInstantiatedOnlyOncePerProcess", at)?,
             });
         }
         ([], "DefaultExperiment") => {
@@ -302,6 +303,8 @@ pub struct CoSimulation {
     pub can_handle_variable_step: Option<bool>,
     pub can_get_and_set_state: Option<bool>,
     pub can_serialize_state: Option<bool>,
+    /// canBeInstantiatedOnlyOncePerProcess.
+    pub once_per_process: Option<bool>,
 }
 
 #[derive(Debug, Clone)]
@@ -570,6 +573,9 @@ pub struct Library {
     /// Kept loaded while the functions are in use; closed when the Library
     /// drops, unless [`leave_libraries_loaded`] was called.
     library: ManuallyDrop<libloading::Library>,
+    /// Closed even then: an FMU that may be instantiated only once per
+    /// process gets its initial static state back from a fresh load.
+    always_close: bool,
 }
 
 /// Set by a program whose process ends with its work (the `master` CLI).
@@ -579,13 +585,14 @@ static LEAVE_LOADED: AtomicBool = AtomicBool::new(false);
 /// kernel to unmap when the process exits. dlclose unmaps each library's
 /// segments one by one, which cost the CLI a sixth of its start-up (1 ms
 /// of 6). A process that loads the same FMU again gets the same mapping.
+/// FMUs that declare canBeInstantiatedOnlyOncePerProcess are still closed.
 pub fn leave_libraries_loaded() {
     LEAVE_LOADED.store(true, Ordering::Relaxed);
 }
 
 impl Drop for Library {
     fn drop(&mut self) {
-        if !LEAVE_LOADED.load(Ordering::Relaxed) {
+        if self.always_close || !LEAVE_LOADED.load(Ordering::Relaxed) {
             // SAFETY: dropped once, here, and `functions` (which point into
             // the library) go with this Library.
             unsafe { ManuallyDrop::drop(&mut self.library) };
@@ -651,7 +658,9 @@ pub fn check_elf(path: &Path) -> Result<(), Error> {
 
 impl Library {
     /// Loads the library and resolves every fmi2 function, naming any missing.
-    pub fn load(path: &Path) -> Result<Library, Error> {
+    /// Loads the binary at `path`; `always_close` closes it when dropped
+    /// whatever [`leave_libraries_loaded`] says.
+    pub fn load(path: &Path, always_close: bool) -> Result<Library, Error> {
         check_elf(path)?;
         // SAFETY: loading runs the library's initializers; that is what
         // importing an FMU means, and it is why the loader refuses archives
@@ -663,7 +672,7 @@ impl Library {
         // standard's signatures, which fmi2-sys declares.
         let functions = unsafe { fmi2_sys::Functions::load(&library) }
             .map_err(|missing| Error::new(format!("{} does not export {}", path.display(), missing.join(", "))))?;
-        Ok(Library { functions, library: ManuallyDrop::new(library) })
+        Ok(Library { functions, library: ManuallyDrop::new(library), always_close })
     }
 }
 
@@ -715,7 +724,7 @@ impl Fmu {
                 cs.model_identifier
             )));
         }
-        let library = Library::load(&binary)?;
+        let library = Library::load(&binary, cs.once_per_process == Some(true))?;
         Ok(Fmu { path: path.to_path_buf(), description, library, unpacked })
     }
 

@@ -2,6 +2,7 @@
 //! the importer's logger behind a C shim (fmi2CallbackLogger is variadic).
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::Mutex;
 
@@ -183,6 +184,16 @@ pub enum Step {
     Terminated,
 }
 
+/// The FMUs that may be instantiated only once per process and have an
+/// instance now: their unpacked folder (the same bytes load as one
+/// library) and the instance's name.
+static ONLY_INSTANCES: Mutex<Vec<(PathBuf, String)>> = Mutex::new(Vec::new());
+
+/// Whether the FMU declares canBeInstantiatedOnlyOncePerProcess.
+pub fn once_per_process(fmu: &Fmu) -> bool {
+    fmu.description.co_simulation.as_ref().and_then(|cs| cs.once_per_process) == Some(true)
+}
+
 pub struct Instance {
     pub fmu: Arc<Fmu>,
     component: Component,
@@ -209,6 +220,19 @@ impl Instance {
         let c_name = CString::new(name).map_err(|_| Error::new("instance name holds a NUL"))?;
         let guid = CString::new(fmu.description.guid.clone()).map_err(|_| Error::new("GUID holds a NUL"))?;
         let resources = CString::new(fmu.resource_uri()).map_err(|_| Error::new("path holds a NUL"))?;
+        // Checked last before fmi2Instantiate: from here on the instance's
+        // Drop takes the entry out again.
+        if once_per_process(&fmu) {
+            let mut alive = ONLY_INSTANCES.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some((_, other)) = alive.iter().find(|(folder, _)| folder == fmu.unpacked.path()) {
+                return Err(Error::new(format!(
+                    "{name}: {} declares canBeInstantiatedOnlyOncePerProcess=\"true\", and its instance \"{other}\" \
+                     is alive in this process (this master runs a system's instances, and a study's threads, in one process)",
+                    fmu.path.display()
+                )));
+            }
+            alive.push((fmu.unpacked.path().to_path_buf(), name.to_string()));
+        }
         // SAFETY: all strings outlive the call; the callbacks and env are
         // boxed and live as long as the instance.
         let component = unsafe {
@@ -542,6 +566,10 @@ impl Drop for Instance {
                     echo.line(format_args!("[{}] fmi2FreeInstance()", self.name));
                 }
             }
+        }
+        if once_per_process(&self.fmu) {
+            let mut alive = ONLY_INSTANCES.lock().unwrap_or_else(|e| e.into_inner());
+            alive.retain(|(folder, name)| !(folder == self.fmu.unpacked.path() && *name == self.name));
         }
     }
 }

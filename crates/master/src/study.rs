@@ -637,7 +637,27 @@ pub fn run_study(
     };
     match isolation {
         Some(isolation) => crate::isolate::run_cases(todo, jobs, system_of, run, isolation.step_timeout, done),
-        None => run_cases(todo, jobs, system_of, run, done),
+        None => {
+            if jobs > 1 && todo.len() > 1 {
+                refuse_threads_for_one_instance_fmus(&system_of(todo.start))?;
+            }
+            run_cases(todo, jobs, system_of, run, done)
+        }
+    }
+}
+
+/// Threads share one process, which an FMU that declares
+/// canBeInstantiatedOnlyOncePerProcess does not allow.
+fn refuse_threads_for_one_instance_fmus((path, variant): &(PathBuf, Option<String>)) -> Result<(), Error> {
+    let system = System::load_variant(path, variant.as_deref(), false, crate::instance::Echo::stderr(3))?;
+    match system.components.iter().find(|c| crate::instance::once_per_process(&c.instance.fmu)) {
+        Some(c) => Err(Error::new(format!(
+            "component \"{}\": {} declares canBeInstantiatedOnlyOncePerProcess=\"true\", so its cases cannot run on \
+             threads of one process: run the study with one job, or isolated (each worker a process)",
+            c.name,
+            c.instance.fmu.path.display()
+        ))),
+        None => Ok(()),
     }
 }
 

@@ -311,8 +311,17 @@ pub fn run_kept<T>(
     let system = match reused {
         Some(system) if system.reset().is_ok() => system,
         _ => {
-            let mut system =
-                System::load_variant(&which.0, which.1.as_deref(), false, crate::instance::Echo::stderr(3)).map_err(|e| e.0)?;
+            let load = || System::load_variant(&which.0, which.1.as_deref(), false, crate::instance::Echo::stderr(3));
+            let mut system = match load() {
+                Ok(system) => system,
+                // A kept system may hold what this one needs (the one
+                // instance of an FMU that allows one per process).
+                Err(_) if !kept.is_empty() => {
+                    kept.clear();
+                    load().map_err(|e| e.0)?
+                }
+                Err(e) => return Err(e.0),
+            };
             fresh(&mut system);
             system
         }
