@@ -657,9 +657,9 @@ pub fn check_elf(path: &Path) -> Result<(), Error> {
 }
 
 impl Library {
-    /// Loads the library and resolves every fmi2 function, naming any missing.
-    /// Loads the binary at `path`; `always_close` closes it when dropped
-    /// whatever [`leave_libraries_loaded`] says.
+    /// Loads the library and resolves every fmi2 function, naming any
+    /// missing; `always_close` closes it when dropped whatever
+    /// [`leave_libraries_loaded`] says.
     pub fn load(path: &Path, always_close: bool) -> Result<Library, Error> {
         check_elf(path)?;
         // SAFETY: loading runs the library's initializers; that is what

@@ -647,9 +647,12 @@ pub fn run_study(
 }
 
 /// Threads share one process, which an FMU that declares
-/// canBeInstantiatedOnlyOncePerProcess does not allow.
+/// canBeInstantiatedOnlyOncePerProcess does not allow. A system that does
+/// not load is left to fail as its cases' own outcome.
 fn refuse_threads_for_one_instance_fmus((path, variant): &(PathBuf, Option<String>)) -> Result<(), Error> {
-    let system = System::load_variant(path, variant.as_deref(), false, crate::instance::Echo::stderr(3))?;
+    let Ok(system) = System::load_variant(path, variant.as_deref(), false, crate::instance::Echo::stderr(3)) else {
+        return Ok(());
+    };
     match system.components.iter().find(|c| crate::instance::once_per_process(&c.instance.fmu)) {
         Some(c) => Err(Error::new(format!(
             "component \"{}\": {} declares canBeInstantiatedOnlyOncePerProcess=\"true\", so its cases cannot run on \
