@@ -506,8 +506,6 @@ fn validate(path: &Path, variant: Option<&str>) -> Result<ExitCode, Error> {
 }
 
 fn main() -> ExitCode {
-    // This process ends with its command: the kernel unmaps the FMUs' libraries faster than dlclose.
-    master::fmu::leave_libraries_loaded();
     let result = match Cli::parse().command {
         Command::Run(args) => run(*args),
         Command::Inspect { system, variant, json } => {

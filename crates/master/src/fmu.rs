@@ -1,9 +1,7 @@
 //! Importing an FMU: its modelDescription (quick-xml and serde), and its
 //! shared library with every fmi2 function resolved through its type.
 
-use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Deserialize;
 
@@ -570,34 +568,8 @@ impl ModelDescription {
 /// A loaded FMU binary and its 34 functions.
 pub struct Library {
     pub functions: fmi2_sys::Functions,
-    /// Kept loaded while the functions are in use; closed when the Library
-    /// drops, unless [`leave_libraries_loaded`] was called.
-    library: ManuallyDrop<libloading::Library>,
-    /// Closed even then: an FMU that may be instantiated only once per
-    /// process gets its initial static state back from a fresh load.
-    always_close: bool,
-}
-
-/// Set by a program whose process ends with its work (the `master` CLI).
-static LEAVE_LOADED: AtomicBool = AtomicBool::new(false);
-
-/// Leaves every FMU library loaded when its last instance is gone, for the
-/// kernel to unmap when the process exits. dlclose unmaps each library's
-/// segments one by one, which cost the CLI a sixth of its start-up (1 ms
-/// of 6). A process that loads the same FMU again gets the same mapping.
-/// FMUs that declare canBeInstantiatedOnlyOncePerProcess are still closed.
-pub fn leave_libraries_loaded() {
-    LEAVE_LOADED.store(true, Ordering::Relaxed);
-}
-
-impl Drop for Library {
-    fn drop(&mut self) {
-        if self.always_close || !LEAVE_LOADED.load(Ordering::Relaxed) {
-            // SAFETY: dropped once, here, and `functions` (which point into
-            // the library) go with this Library.
-            unsafe { ManuallyDrop::drop(&mut self.library) };
-        }
-    }
+    /// Kept loaded while the functions are in use; dropped last.
+    _library: libloading::Library,
 }
 
 /// Checks that a file is a 64-bit x86-64 ELF shared object whose headers
@@ -657,10 +629,8 @@ pub fn check_elf(path: &Path) -> Result<(), Error> {
 }
 
 impl Library {
-    /// Loads the library and resolves every fmi2 function, naming any
-    /// missing; `always_close` closes it when dropped whatever
-    /// [`leave_libraries_loaded`] says.
-    pub fn load(path: &Path, always_close: bool) -> Result<Library, Error> {
+    /// Loads the library and resolves every fmi2 function, naming any missing.
+    pub fn load(path: &Path) -> Result<Library, Error> {
         check_elf(path)?;
         // SAFETY: loading runs the library's initializers; that is what
         // importing an FMU means, and it is why the loader refuses archives
@@ -672,7 +642,7 @@ impl Library {
         // standard's signatures, which fmi2-sys declares.
         let functions = unsafe { fmi2_sys::Functions::load(&library) }
             .map_err(|missing| Error::new(format!("{} does not export {}", path.display(), missing.join(", "))))?;
-        Ok(Library { functions, library: ManuallyDrop::new(library), always_close })
+        Ok(Library { functions, _library: library })
     }
 }
 
@@ -724,7 +694,7 @@ impl Fmu {
                 cs.model_identifier
             )));
         }
-        let library = Library::load(&binary, cs.once_per_process == Some(true))?;
+        let library = Library::load(&binary)?;
         Ok(Fmu { path: path.to_path_buf(), description, library, unpacked })
     }
 

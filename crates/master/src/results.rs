@@ -41,7 +41,8 @@ impl CsvWriter {
 
 /// A results file made anew. An old file at the path is unlinked first,
 /// not truncated: ext4 writes back a file that was truncated and rewritten
-/// when it is closed, which cost a run about 0.7 ms. A symbolic link is
+/// when it is closed, which cost a run of the rig about 0.3 ms of its 4.5 ms
+/// start-up when it wrote over its last results. A symbolic link is
 /// written through, as before.
 fn fresh_file(path: &Path) -> Result<std::fs::File, Error> {
     if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file()) {
