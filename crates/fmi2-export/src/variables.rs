@@ -96,6 +96,32 @@ impl<M> RealField<M> {
 }
 
 /// The [`RealField`] of an `f64` field of a model: `real!(Valve, params.cd)`.
+///
+/// ```
+/// struct Params { cd: f64 }
+/// struct Valve { on: bool, params: Params }
+/// let mut valve = Valve { on: true, params: Params { cd: 0.6 } };
+/// assert_eq!(*fmi2_export::real!(Valve, params.cd).get(&mut valve), 0.6);
+/// ```
+///
+/// Anything but an `f64` field reached without a pointer is refused:
+///
+/// ```compile_fail,E0308
+/// struct Model { n: u32 }
+/// let _ = fmi2_export::real!(Model, n);
+/// ```
+///
+/// ```compile_fail,E0609
+/// struct Inner { x: f64 }
+/// struct Model { inner: Box<Inner> }
+/// let _ = fmi2_export::real!(Model, inner.x);
+/// ```
+///
+/// ```compile_fail,E0793
+/// #[repr(packed)]
+/// struct Model { flag: u8, x: f64 }
+/// let _ = fmi2_export::real!(Model, x);
+/// ```
 #[macro_export]
 macro_rules! real {
     ($model:ty, $($path:tt)+) => {{
