@@ -653,7 +653,7 @@ fn refuse_threads_for_one_instance_fmus((path, variant): &(PathBuf, Option<Strin
     let Ok(system) = System::load_variant(path, variant.as_deref(), false, crate::instance::Echo::stderr(3)) else {
         return Ok(());
     };
-    match system.components.iter().find(|c| crate::instance::once_per_process(&c.instance.fmu)) {
+    match system.once_per_process_component() {
         Some(c) => Err(Error::new(format!(
             "component \"{}\": {} declares canBeInstantiatedOnlyOncePerProcess=\"true\", so its cases cannot run on \
              threads of one process: run the study with one job, or isolated (each worker a process)",

@@ -316,7 +316,7 @@ pub fn run_kept<T>(
                 Ok(system) => system,
                 // A kept system may hold what this one needs (the one
                 // instance of an FMU that allows one per process).
-                Err(_) if !kept.is_empty() => {
+                Err(_) if kept.iter().any(|(_, k)| k.once_per_process_component().is_some()) => {
                     kept.clear();
                     load().map_err(|e| e.0)?
                 }
@@ -1087,6 +1087,12 @@ impl System {
         self.components
             .iter()
             .all(|c| c.instance.fmu.description.co_simulation.as_ref().and_then(|cs| cs.can_handle_variable_step) == Some(true))
+    }
+
+    /// The first component whose FMU declares
+    /// canBeInstantiatedOnlyOncePerProcess, if one does.
+    pub fn once_per_process_component(&self) -> Option<&Component> {
+        self.components.iter().find(|c| crate::instance::once_per_process(&c.instance.fmu))
     }
 
     /// The instances, for a parallel team.

@@ -308,7 +308,7 @@ impl PackedSystem {
             can_handle_variable_step: true,
             can_get_and_set_state: cs(|c| c.can_get_and_set_state) && cs(|c| c.can_serialize_state),
             // Two instances of the packed FMU would be two of each inner one.
-            once_per_process: system.components.iter().any(|c| master::instance::once_per_process(&c.instance.fmu)),
+            once_per_process: system.once_per_process_component().is_some(),
         };
         let row = Vec::with_capacity(outputs.len());
         let having = |keep: fn(&Role) -> bool| (0..roles.len()).filter(|&k| keep(&roles[k])).collect::<Vec<_>>();
