@@ -152,14 +152,14 @@ impl<M: Model> Instance<M> {
                 Access { field: v.field, settable, ranged }
             })
             .collect();
-        let real = |a: &Access<M>| match a.field {
+        let real_field = |a: &Access<M>| match a.field {
             Field::Real(f) => Some(f),
             _ => None,
         };
-        let quick_get = access.iter().map(real).collect();
-        let quick_set =
-            [0, 1].map(|column| access.iter().map(|a| real(a).filter(|_| a.settable[column] && !a.ranged)).collect::<Vec<_>>());
-        let real = |causality: Causality| -> Vec<(usize, Field<M>)> {
+        let quick_get = access.iter().map(real_field).collect();
+        let quick_set = [0, 1]
+            .map(|column| access.iter().map(|a| real_field(a).filter(|_| a.settable[column] && !a.ranged)).collect::<Vec<_>>());
+        let reals_of = |causality: Causality| -> Vec<(usize, Field<M>)> {
             table
                 .iter()
                 .enumerate()
@@ -167,9 +167,9 @@ impl<M: Model> Instance<M> {
                 .map(|(k, v)| (k, v.field))
                 .collect()
         };
-        let mut results = real(Causality::Output);
+        let mut results = reals_of(Causality::Output);
         let outputs = results.len();
-        results.extend(real(Causality::CalculatedParameter));
+        results.extend(reals_of(Causality::CalculatedParameter));
         let (step_checks, init_checks) = (Checks::of(&results[..outputs]), Checks::of(&results));
         Instance {
             model,

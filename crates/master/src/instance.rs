@@ -248,13 +248,11 @@ impl Instance {
         };
         let tracing = matches!(&env.logging, Logging::Echo(echo) if echo.trace);
         let mut instance = Instance { fmu, component, env, _callbacks: callbacks, name: name.to_string(), watch: None, tracing };
-        if let Logging::Echo(echo) = &instance.env.logging {
-            if echo.trace {
-                let outcome = if instance.component.is_null() { "NULL" } else { "an instance" };
-                echo.line(format_args!(
-                    "[{name}] fmi2Instantiate(instanceName = {name:?}, fmuType = fmi2CoSimulation, visible = false, loggingOn = {logging_on}) -> {outcome}"
-                ));
-            }
+        if let Some(echo) = instance.tracer() {
+            let outcome = if instance.component.is_null() { "NULL" } else { "an instance" };
+            echo.line(format_args!(
+                "[{name}] fmi2Instantiate(instanceName = {name:?}, fmuType = fmi2CoSimulation, visible = false, loggingOn = {logging_on}) -> {outcome}"
+            ));
         }
         if instance.component.is_null() {
             let detail = instance.last_message().map(|m| format!(": {m}")).unwrap_or_default();
@@ -299,16 +297,22 @@ impl Instance {
         self.check_with(function, status, String::new)
     }
 
+    /// Where the call trace goes, when calls are traced.
+    fn tracer(&self) -> Option<&Echo> {
+        match &self.env.logging {
+            Logging::Echo(echo) if self.tracing => Some(echo),
+            _ => None,
+        }
+    }
+
     /// [`Instance::check`], tracing the call with `args` when asked to.
     #[inline]
     fn check_with(&self, function: &'static str, status: RawStatus, args: impl FnOnce() -> String) -> Result<(), CallError> {
         if status == Status::Ok as RawStatus && !self.tracing {
             return Ok(());
         }
-        if let Logging::Echo(echo) = &self.env.logging {
-            if echo.trace {
-                self.trace(echo, function, status, args());
-            }
+        if let Some(echo) = self.tracer() {
+            self.trace(echo, function, status, args());
         }
         match Status::from_raw(status) {
             Some(Status::Ok | Status::Warning) => Ok(()),
@@ -561,10 +565,8 @@ impl Drop for Instance {
         if !self.component.is_null() {
             // SAFETY: a live instance of this library, freed once.
             unsafe { (self.fmu.library.functions.free_instance)(self.component) };
-            if let Logging::Echo(echo) = &self.env.logging {
-                if echo.trace {
-                    echo.line(format_args!("[{}] fmi2FreeInstance()", self.name));
-                }
+            if let Some(echo) = self.tracer() {
+                echo.line(format_args!("[{}] fmi2FreeInstance()", self.name));
             }
         }
         if once_per_process(&self.fmu) {
