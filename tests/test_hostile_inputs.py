@@ -55,7 +55,19 @@ def test_a_tiny_first_step_or_an_endless_tube_is_refused_by_its_limit(slaves, re
     fmu = initialized_tube(tube, recorder, "denormal", 1.0)
     refused(fmu, recorder, lambda: fmu.doStep(1.0, 5e-324), "does not move the time")
     fmu = initialized_tube(tube, recorder, "denormal-at-0", 0.0)
-    refused(fmu, recorder, lambda: fmu.doStep(0.0, 5e-324), "end history")
+    refused(fmu, recorder, lambda: fmu.doStep(0.0, 5e-324), "below the shortest step", "1e-12")
+    # A tube with no pressure yet idles, but is held to the same limits.
+    fmu = tube.instance("idle", recorder)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    refused(fmu, recorder, lambda: fmu.doStep(0.0, 1e-10), "samples of end history")
+    fmu = tube.instance("idle-long", recorder)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([tube.vr["length"]], [1e9])
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    refused(fmu, recorder, lambda: fmu.doStep(0.0, 2e-4), "end history", "tube shorter")
 
 
 def test_a_new_step_size_is_checked_against_the_tubes_limits_mid_run(slaves, recorder):
@@ -83,6 +95,17 @@ def test_draining_a_tube_below_zero_air_is_an_error(slaves, recorder):
             fmu.doStep(t, 2e-4)
             t += 2e-4
     assert "went to" in recorder.errors()[-1], recorder.errors()[-1]
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_a_step_below_a_picosecond_is_refused_and_changes_nothing(name, slaves, recorder):
+    slave = slaves(name)
+    fmu = slave.instance("absurd", recorder)
+    start(fmu)
+    outputs = [v.valueReference for v in slave.md.modelVariables if v.causality == "output" and v.type == "Real"]
+    before = fmu.getReal(outputs)
+    refused(fmu, recorder, lambda: fmu.doStep(0.0, 1e-300), "1e-300", "below the shortest step")
+    assert fmu.getReal(outputs) == before
 
 
 @pytest.mark.parametrize("name", ["tube", "cylinder", "controller"])

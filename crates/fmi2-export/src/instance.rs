@@ -53,6 +53,12 @@ pub mod allowed {
 /// `time += h`, which drifts by a few ulps a step.
 const TIME_TOLERANCE: f64 = 1e-9;
 
+/// The shortest communication step [s] an FMU of this framework takes. A
+/// step below a picosecond is no physical time scale of these models and
+/// would need some 10^13 calls a simulated second: it is refused as absurd.
+/// Masters that round (fmpy compares times with isclose) stay far above it.
+pub const MIN_STEP: f64 = 1e-12;
+
 /// An FMU state held in memory (fmi2GetFMUstate): the framework's fields
 /// and the model's own bytes.
 pub struct Saved {
@@ -542,7 +548,7 @@ impl<M: Model> Instance<M> {
         let now = self.time;
         let next = t + h;
         // Written so that a NaN anywhere fails a comparison.
-        let fits = h > 0.0
+        let fits = h >= MIN_STEP
             && h < f64::INFINITY
             && (t == now || (t - now).abs() <= TIME_TOLERANCE * now.abs().max(h))
             && next > t
@@ -579,6 +585,9 @@ impl<M: Model> Instance<M> {
         }
         if t + h <= t || !(t + h).is_finite() {
             return format!("communicationStepSize {h:e} does not move the time {t} on (too small or too large)");
+        }
+        if h < MIN_STEP {
+            return format!("communicationStepSize {h:e} is below the shortest step this FMU takes, {MIN_STEP:e} s");
         }
         let stop = self.stop_time.unwrap_or(f64::NAN);
         format!("the step to {} goes past the stopTime {stop} set in fmi2SetupExperiment", t + h)

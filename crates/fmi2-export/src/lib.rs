@@ -32,7 +32,7 @@ pub mod variables;
 
 pub use fmi2_sys;
 pub use fmi2_sys::Status;
-pub use instance::{Instance, Phase};
+pub use instance::{Instance, Phase, MIN_STEP};
 pub use logger::{Category, Logger};
 pub use model::{Context, DefaultExperiment, Model, ModelInfo, Slots, StaticModel, StepEnd};
 pub use variables::{Range, RealField, Variable};

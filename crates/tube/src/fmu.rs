@@ -24,8 +24,8 @@ pub struct TubeFmu {
     p_init: f64,
     tube: Option<Tube>,
     warned: bool,
-    /// The last step size `check_step` passed once the line was built;
-    /// 0 before. Not state: a restored or reset model checks again.
+    /// The last step size `check_step` passed; 0 before the first step.
+    /// Not state: a restored or reset model checks again.
     #[serde(skip)]
     checked_step: f64,
 }
@@ -160,12 +160,17 @@ impl StaticModel for TubeFmu {
                 self.tube = Some(Tube::new(self.params, p0));
             }
         }
-        if let Some(tube) = &mut self.tube {
-            // The limits depend on h and the parameters only, once the line is built.
-            if h != self.checked_step {
-                tube.check_step(h)?;
-                self.checked_step = h;
+        // The limits depend on h and the parameters only. A tube that idles
+        // (no pressure yet) is checked as the line it would build, so that
+        // a step it could never take is refused at once.
+        if h != self.checked_step {
+            match &self.tube {
+                Some(tube) => tube.check_step(h)?,
+                None => Tube::new(self.params, air::P_ATM).check_step(h)?,
             }
+            self.checked_step = h;
+        }
+        if let Some(tube) = &mut self.tube {
             let a = End { p: self.p_a, mdot: self.mdot_a };
             let b = End { p: self.p_b, mdot: self.mdot_b };
             if let Some(warning) = tube.step(t, h, a, b) {
