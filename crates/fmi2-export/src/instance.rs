@@ -548,8 +548,7 @@ impl<M: Model> Instance<M> {
         let now = self.time;
         let next = t + h;
         // Written so that a NaN anywhere fails a comparison.
-        let fits = h >= MIN_STEP
-            && h < f64::INFINITY
+        let fits = (MIN_STEP..f64::INFINITY).contains(&h)
             && (t == now || (t - now).abs() <= TIME_TOLERANCE * now.abs().max(h))
             && next > t
             && next < f64::INFINITY
