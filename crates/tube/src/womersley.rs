@@ -9,7 +9,7 @@
 //!
 //!   (Z − 8μ/R² − iωρ)·R²/μ ≈ Σ m_i·iω̂/(iω̂ + a_i),  ω̂ = ω·R²/ν,
 //!
-//! a sum of first-order high-pass terms with fixed, log-spaced a_i and
+//! a sum of six first-order high-pass terms with fixed poles a_i and
 //! non-negative m_i (so each term is passive), by least squares over
 //! ω̂ ∈ [0.1, 3·10⁴]. Each term becomes one state per resistor, which is
 //! Zielke's weighting-function friction with an exponential kernel. It
@@ -56,19 +56,23 @@ pub fn thermal_compliance(omega_hat: f64, gamma: f64) -> C64 {
 /// Prandtl number of air.
 pub const PRANDTL: f64 = 0.71;
 
+/// The friction fit's poles a_i. They were placed once, offline, by a
+/// minimax search over ω̂ ∈ [0.1, 3·10⁴] (Nelder–Mead on log a_i, each trial
+/// weighted by [`Fit::new`]'s least squares): six placed poles fit
+/// Womersley's impedance to 0.07 %, where nine log-spaced ones fit it to
+/// 0.1 %, and each term costs a pass over the resistors every grid step.
+pub const FRICTION_POLES: [f64; 6] = [4.51, 29.57, 139.8, 765.0, 5450.0, 74160.0];
+
 /// The friction fit's terms, (a_i, m_i), as [`Fit::new`] computes them (a
 /// test checks it). They are dimensionless, so every tube shares them, and
 /// tabulated, so that no tube has to fit them when it loads.
-pub const FRICTION_TERMS: [(f64, f64); 9] = [
-    (10.0, 0.16031846465447702),
-    (31.622776601683793, 5.1191791645461135),
-    (100.0, 5.943812007329751),
-    (316.22776601683796, 14.74117599098765),
-    (1000.0, 20.35548306806283),
-    (3162.2776601683795, 45.22657487668303),
-    (10000.0, 72.40485968252298),
-    (31622.776601683792, 71.88519741900888),
-    (100000.0, 686.348350989952),
+pub const FRICTION_TERMS: [(f64, f64); 6] = [
+    (4.51, 0.01708555077264788),
+    (29.57, 5.209787511239848),
+    (139.8, 11.860634985016963),
+    (765.0, 31.945817777944107),
+    (5450.0, 99.63613413035647),
+    (74160.0, 700.1570003636164),
 ];
 
 /// The heat-transfer fit's terms for air, (b_i, w_i), as
@@ -96,19 +100,23 @@ impl Fit {
         self.terms.iter().map(|&(a, m)| m * iw / (iw + a)).sum()
     }
 
-    /// The friction fit: non-negative least squares on log-spaced poles,
+    /// The friction fit: non-negative least squares on [`FRICTION_POLES`],
     /// each frequency weighted by the total impedance, so the fit is relative.
     pub fn new() -> Fit {
         Fit::least_squares(
+            &FRICTION_POLES,
             unsteady_impedance,
             |w| (C64::new(8.0, w) + unsteady_impedance(w)).norm(),
             |w, p| C64::new(0.0, w) / C64::new(p, w),
         )
     }
 
-    /// The heat-transfer fit: low-pass terms, relative to the total compliance.
+    /// The heat-transfer fit: low-pass terms on log-spaced poles (those
+    /// the least squares keeps), relative to the total compliance.
     pub fn thermal(gamma: f64) -> Fit {
+        let poles: Vec<f64> = (0..12).map(|k| 10f64.powf(-0.5 + 0.5 * k as f64)).collect();
         Fit::least_squares(
+            &poles,
             |w| thermal_compliance(w, gamma),
             |w| (1.0 + thermal_compliance(w, gamma)).norm(),
             |w, p| C64::new(p, 0.0) / C64::new(p, w),
@@ -120,8 +128,12 @@ impl Fit {
         self.terms.iter().map(|&(b, w)| w * b / C64::new(b, omega_hat)).sum()
     }
 
-    fn least_squares(target: impl Fn(f64) -> C64, scale: impl Fn(f64) -> f64, basis: impl Fn(f64, f64) -> C64) -> Fit {
-        let poles: Vec<f64> = (0..12).map(|k| 10f64.powf(-0.5 + 0.5 * k as f64)).collect();
+    fn least_squares(
+        poles: &[f64],
+        target: impl Fn(f64) -> C64,
+        scale: impl Fn(f64) -> f64,
+        basis: impl Fn(f64, f64) -> C64,
+    ) -> Fit {
         let omegas: Vec<f64> = (0..240).map(|k| 10f64.powf(-1.0 + 5.5 * k as f64 / 239.0)).collect();
         let rows = 2 * omegas.len();
         let mut a = DMatrix::zeros(rows, poles.len());
@@ -138,7 +150,7 @@ impl Fit {
             b[2 * r + 1] = t.im * weight;
         }
         let m = nnls(&a, &b);
-        Fit { terms: poles.into_iter().zip(m.iter().copied()).filter(|(_, m)| *m > 0.0).collect() }
+        Fit { terms: poles.iter().copied().zip(m.iter().copied()).filter(|(_, m)| *m > 0.0).collect() }
     }
 }
 
@@ -221,7 +233,8 @@ mod tests {
             worst = worst.max((fitted - exact).norm() / exact.norm());
         }
         println!("{} terms, worst relative impedance error {worst:.2e}", fit.terms.len());
-        assert!(worst < 0.01);
+        // Nine log-spaced poles gave 9.8e-4; the six placed ones must do better.
+        assert!(fit.terms.len() == FRICTION_POLES.len() && worst < 7e-4, "{worst}");
     }
 
     #[test]
