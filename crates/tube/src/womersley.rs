@@ -56,11 +56,12 @@ pub fn thermal_compliance(omega_hat: f64, gamma: f64) -> C64 {
 /// Prandtl number of air.
 pub const PRANDTL: f64 = 0.71;
 
-/// The friction fit's poles a_i. They were placed once, offline, by a
-/// minimax search over ω̂ ∈ [0.1, 3·10⁴] (Nelder–Mead on log a_i, each trial
-/// weighted by [`Fit::new`]'s least squares): six placed poles fit
-/// Womersley's impedance to 0.07 %, where nine log-spaced ones fit it to
-/// 0.1 %, and each term costs a pass over the resistors every grid step.
+/// The friction fit's poles a_i, placed offline by a minimax search over
+/// ω̂ ∈ [0.1, 3·10⁴] (Nelder–Mead on log a_i, each trial weighted by
+/// [`Fit::new`]'s least squares; `tools/place_friction_poles.py` prints
+/// them again): six placed poles fit Womersley's impedance to 0.07 %, where
+/// nine log-spaced ones fit it to 0.1 %, and each term costs a pass over the
+/// resistors every grid step.
 pub const FRICTION_POLES: [f64; 6] = [4.51, 29.57, 139.8, 765.0, 5450.0, 74160.0];
 
 /// The friction fit's terms, (a_i, m_i), as [`Fit::new`] computes them (a
