@@ -63,7 +63,11 @@ pub fn solve_port(c: f64, zc: f64, p_low: f64, p_high: f64, paths: impl Fn(f64) 
         }
         (lo, p0)
     };
-    let (f_lo, f_hi) = (residual(lo), residual(hi));
+    let evaluate = |p: f64| {
+        let (s, e) = paths(p);
+        (p - c - zc * (s - e), (s, e))
+    };
+    let ((f_lo, flows_lo), (f_hi, flows_hi)) = (evaluate(lo), evaluate(hi));
     if f_lo >= 0.0 {
         return at(lo);
     }
@@ -71,7 +75,8 @@ pub fn solve_port(c: f64, zc: f64, p_low: f64, p_high: f64, paths: impl Fn(f64) 
         // Rounding at a bracket end that is itself the root.
         return at(hi);
     }
-    at(brent(residual, lo, hi, f_lo, f_hi))
+    let (p, (s, e)) = brent(evaluate, (lo, f_lo, flows_lo), (hi, f_hi, flows_hi));
+    PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e }
 }
 
 /// [`solve_port`] warm-started from `guess`, the last step's pressure: the
@@ -81,54 +86,60 @@ pub fn solve_port(c: f64, zc: f64, p_low: f64, p_high: f64, paths: impl Fn(f64) 
 /// refines that bracket. When it does not bracket (a guess at or below the
 /// floor, rounding), the physics-bracketed solve runs as before.
 pub fn solve_port_near(c: f64, zc: f64, p_low: f64, p_high: f64, guess: f64, paths: impl Fn(f64) -> (f64, f64)) -> PortFlow {
-    let residual = |p: f64| {
+    // Each evaluation keeps its flows, so that the root's are not computed again.
+    let evaluate = |p: f64| {
         let (s, e) = paths(p);
-        p - c - zc * (s - e)
+        (p - c - zc * (s - e), (s, e))
     };
-    let at = |p: f64| {
-        let (s, e) = paths(p);
-        PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e }
-    };
+    let at = |p: f64, (s, e): (f64, f64)| PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e };
     if guess.is_finite() && guess > P_FLOOR {
-        let f_guess = residual(guess);
+        let (f_guess, flows_guess) = evaluate(guess);
         if f_guess == 0.0 {
-            return at(guess);
+            return at(guess, flows_guess);
         }
         let other = guess - f_guess;
         if other.is_finite() && other > P_FLOOR {
-            let f_other = residual(other);
+            let (f_other, flows_other) = evaluate(other);
             if f_other == 0.0 {
-                return at(other);
+                return at(other, flows_other);
             }
             if (f_other > 0.0) != (f_guess > 0.0) {
-                let (lo, hi, f_lo, f_hi) =
-                    if f_guess < 0.0 { (guess, other, f_guess, f_other) } else { (other, guess, f_other, f_guess) };
-                return at(brent(residual, lo, hi, f_lo, f_hi));
+                let (lo, hi) = if f_guess < 0.0 {
+                    ((guess, f_guess, flows_guess), (other, f_other, flows_other))
+                } else {
+                    ((other, f_other, flows_other), (guess, f_guess, flows_guess))
+                };
+                let (p, flows) = brent(evaluate, lo, hi);
+                return at(p, flows);
             }
         }
     }
     solve_port(c, zc, p_low, p_high, paths)
 }
 
-/// Brent–Dekker root finding on a sign-changing bracket, to machine precision.
-fn brent(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb: f64) -> f64 {
-    let (mut c, mut fc) = (a, fa);
+/// Brent–Dekker root finding on a sign-changing bracket, to machine
+/// precision. `f` gives the residual and what the caller wants kept of an
+/// evaluation; the root comes back with its own.
+fn brent<T: Copy>(f: impl Fn(f64) -> (f64, T), lo: (f64, f64, T), hi: (f64, f64, T)) -> (f64, T) {
+    let ((mut a, mut fa, mut ta), (mut b, mut fb, mut tb)) = (lo, hi);
+    let (mut c, mut fc, mut tc) = (a, fa, ta);
     let mut d = b - a;
     let mut e = d;
     for _ in 0..200 {
         if (fb > 0.0) == (fc > 0.0) {
-            (c, fc) = (a, fa);
+            (c, fc, tc) = (a, fa, ta);
             d = b - a;
             e = d;
         }
         if fc.abs() < fb.abs() {
             (a, b, c) = (b, c, b);
             (fa, fb, fc) = (fb, fc, fb);
+            (tb, tc) = (tc, tb);
         }
         let tol = 2.0 * f64::EPSILON * b.abs();
         let m = 0.5 * (c - b);
         if m.abs() <= tol || fb == 0.0 {
-            return b;
+            return (b, tb);
         }
         if e.abs() >= tol && fa.abs() > fb.abs() {
             // Inverse quadratic interpolation, or secant when a == c.
@@ -161,10 +172,11 @@ fn brent(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, mut fa: f64, mut fb: f6
         }
         a = b;
         fa = fb;
+        ta = tb;
         b += if d.abs() > tol { d } else { tol.copysign(m) };
-        fb = f(b);
+        (fb, tb) = f(b);
     }
-    b
+    (b, tb)
 }
 
 #[cfg(test)]
