@@ -145,17 +145,29 @@ impl CylinderParams {
         }
     }
 
-    /// Wall area of chamber A at x: piston and cap faces, and the barrel over
-    /// the stroke and the dead volume (as extra length of the bore) [m²].
-    pub fn wall_area_a(&self, x: f64) -> f64 {
-        let x = x.clamp(0.0, self.stroke);
-        2.0 * self.area_a() + std::f64::consts::PI * self.bore * (x + self.v_dead_a / self.area_a())
+    /// The chambers' wall areas as lines in x over the stroke [m², m]: A's
+    /// is a[0] + a[1]·x (piston and cap faces, and the barrel over x and
+    /// the dead volume as extra length of the bore), B's is b[0] − b[1]·x
+    /// (the annular faces, barrel and rod over the rest of the stroke).
+    pub fn wall_lines(&self) -> ([f64; 2], [f64; 2]) {
+        let pi = std::f64::consts::PI;
+        let (a1, b1) = (pi * self.bore, pi * (self.bore + self.rod));
+        (
+            [2.0 * self.area_a() + a1 * (self.v_dead_a / self.area_a()), a1],
+            [2.0 * self.area_b() + b1 * (self.stroke + self.v_dead_b / self.area_b()), b1],
+        )
     }
 
-    /// Wall area of chamber B at x: the annular faces, barrel and rod [m²].
+    /// Wall area of chamber A at x [m²] ([`CylinderParams::wall_lines`]).
+    pub fn wall_area_a(&self, x: f64) -> f64 {
+        let [a0, a1] = self.wall_lines().0;
+        a0 + a1 * x.clamp(0.0, self.stroke)
+    }
+
+    /// Wall area of chamber B at x [m²] ([`CylinderParams::wall_lines`]).
     pub fn wall_area_b(&self, x: f64) -> f64 {
-        let x = x.clamp(0.0, self.stroke);
-        2.0 * self.area_b() + std::f64::consts::PI * (self.bore + self.rod) * (self.stroke - x + self.v_dead_b / self.area_b())
+        let [b0, b1] = self.wall_lines().1;
+        b0 - b1 * x.clamp(0.0, self.stroke)
     }
 
     /// Friction force and its slope: b·v + F_c·tanh(v/v_s). No Stribeck term.
@@ -394,7 +406,7 @@ struct Fixed {
     inv_v_stribeck: f64,
     /// 1/Zc of each port (0 for a closed one, which is never used).
     inv_zc: [f64; 2],
-    /// Wall areas at x in the stroke: a[0] + a[1]·x, and b[0] − b[1]·x.
+    /// The walls' lines ([`CylinderParams::wall_lines`]).
     wall_a: [f64; 2],
     wall_b: [f64; 2],
 }
@@ -402,12 +414,8 @@ struct Fixed {
 impl Fixed {
     fn new(p: &CylinderParams, ports: &[Port; 2]) -> Fixed {
         let inv = |zc: f64| if zc > 0.0 { 1.0 / zc } else { 0.0 };
-        Fixed {
-            inv_v_stribeck: 1.0 / p.v_stribeck,
-            inv_zc: [inv(ports[0].zc), inv(ports[1].zc)],
-            wall_a: [p.wall_area_a(0.0), std::f64::consts::PI * p.bore],
-            wall_b: [p.wall_area_b(0.0), std::f64::consts::PI * (p.bore + p.rod)],
-        }
+        let (wall_a, wall_b) = p.wall_lines();
+        Fixed { inv_v_stribeck: 1.0 / p.v_stribeck, inv_zc: [inv(ports[0].zc), inv(ports[1].zc)], wall_a, wall_b }
     }
 }
 
