@@ -18,65 +18,72 @@ pub struct PortFlow {
     pub mdot_exhaust: f64,
 }
 
+/// Signed (supply→port, port→exhaust) flows at a port pressure.
+type Flows = (f64, f64);
+
+impl PortFlow {
+    fn at(p: f64, (s, e): Flows) -> PortFlow {
+        PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e }
+    }
+}
+
+/// The residual f(p) = p − c − Zc·ṁ(p) of the port equation, with the flows
+/// it took, so that a root's flows need not be computed again.
+fn port_equation(c: f64, zc: f64, paths: &impl Fn(f64) -> Flows) -> impl Fn(f64) -> (f64, Flows) + '_ {
+    move |p| {
+        let (s, e) = paths(p);
+        (p - c - zc * (s - e), (s, e))
+    }
+}
+
+/// A bracket end at p: the pressure, its residual and its flows.
+fn bracket_end(p: f64, evaluate: &impl Fn(f64) -> (f64, Flows)) -> (f64, f64, Flows) {
+    let (f, flows) = evaluate(p);
+    (p, f, flows)
+}
+
 /// Solves the port for a wave `c` on a line of impedance `zc > 0`.
 /// `paths(p)` gives the signed (supply→port, port→exhaust) flows, and
 /// `p_low ≤ p_high` are the lowest and highest source pressures, which bound
 /// the pressure at which the net flow vanishes.
 pub fn solve_port(c: f64, zc: f64, p_low: f64, p_high: f64, paths: impl Fn(f64) -> (f64, f64)) -> PortFlow {
-    let flow = |p: f64| {
-        let (s, e) = paths(p);
-        s - e
-    };
-    let residual = |p: f64| p - c - zc * flow(p);
-    let at = |p: f64| {
-        let (s, e) = paths(p);
-        PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e }
-    };
-
+    let evaluate = port_equation(c, zc, &paths);
     let p0 = c.max(P_FLOOR);
-    let f0 = residual(p0);
+    let (f0, flows0) = evaluate(p0);
     if f0 == 0.0 {
-        return at(p0);
+        return PortFlow::at(p0, flows0);
     }
+    let flow0 = flows0.0 - flows0.1;
     let (lo, hi) = if f0 < 0.0 {
         // Root above p0. Since ṁ falls, f(p) ≥ p − c − Zc·ṁ(p0), so
         // c + Zc·ṁ(p0) bounds it; above every source no air flows in, so
         // p_high bounds it too when c lies below p_high.
-        let mut hi = c + zc * flow(p0);
+        let mut hi = c + zc * flow0;
         if c <= p_high {
             hi = hi.min(p_high.max(p0));
         }
-        (p0, hi)
+        ((p0, f0, flows0), bracket_end(hi, &evaluate))
     } else {
         if p0 == P_FLOOR {
             // The root lies below the floor: hold the floor.
-            return at(P_FLOOR);
+            return PortFlow::at(P_FLOOR, flows0);
         }
-        let mut lo = c + zc * flow(p0);
+        let mut lo = c + zc * flow0;
         if c >= p_low {
             lo = lo.max(p_low.min(p0));
         }
         // f(lo) ≤ 0 holds but for rounding, or the floor cut the bracket.
-        let lo = lo.max(P_FLOOR);
-        if residual(lo) >= 0.0 {
-            return at(lo);
-        }
-        (lo, p0)
+        (bracket_end(lo.max(P_FLOOR), &evaluate), (p0, f0, flows0))
     };
-    let evaluate = |p: f64| {
-        let (s, e) = paths(p);
-        (p - c - zc * (s - e), (s, e))
-    };
-    let ((f_lo, flows_lo), (f_hi, flows_hi)) = (evaluate(lo), evaluate(hi));
-    if f_lo >= 0.0 {
-        return at(lo);
+    if lo.1 >= 0.0 {
+        return PortFlow::at(lo.0, lo.2);
     }
-    if f_hi <= 0.0 {
+    if hi.1 <= 0.0 {
         // Rounding at a bracket end that is itself the root.
-        return at(hi);
+        return PortFlow::at(hi.0, hi.2);
     }
-    let (p, (s, e)) = brent(evaluate, (lo, f_lo, flows_lo), (hi, f_hi, flows_hi));
-    PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e }
+    let (p, flows) = brent(evaluate, lo, hi);
+    PortFlow::at(p, flows)
 }
 
 /// [`solve_port`] warm-started from `guess`, the last step's pressure: the
@@ -86,22 +93,17 @@ pub fn solve_port(c: f64, zc: f64, p_low: f64, p_high: f64, paths: impl Fn(f64) 
 /// refines that bracket. When it does not bracket (a guess at or below the
 /// floor, rounding), the physics-bracketed solve runs as before.
 pub fn solve_port_near(c: f64, zc: f64, p_low: f64, p_high: f64, guess: f64, paths: impl Fn(f64) -> (f64, f64)) -> PortFlow {
-    // Each evaluation keeps its flows, so that the root's are not computed again.
-    let evaluate = |p: f64| {
-        let (s, e) = paths(p);
-        (p - c - zc * (s - e), (s, e))
-    };
-    let at = |p: f64, (s, e): (f64, f64)| PortFlow { p, mdot: s - e, mdot_supply: s, mdot_exhaust: e };
+    let evaluate = port_equation(c, zc, &paths);
     if guess.is_finite() && guess > P_FLOOR {
         let (f_guess, flows_guess) = evaluate(guess);
         if f_guess == 0.0 {
-            return at(guess, flows_guess);
+            return PortFlow::at(guess, flows_guess);
         }
         let other = guess - f_guess;
         if other.is_finite() && other > P_FLOOR {
             let (f_other, flows_other) = evaluate(other);
             if f_other == 0.0 {
-                return at(other, flows_other);
+                return PortFlow::at(other, flows_other);
             }
             if (f_other > 0.0) != (f_guess > 0.0) {
                 let (lo, hi) = if f_guess < 0.0 {
@@ -110,11 +112,11 @@ pub fn solve_port_near(c: f64, zc: f64, p_low: f64, p_high: f64, guess: f64, pat
                     ((other, f_other, flows_other), (guess, f_guess, flows_guess))
                 };
                 let (p, flows) = brent(evaluate, lo, hi);
-                return at(p, flows);
+                return PortFlow::at(p, flows);
             }
         }
     }
-    solve_port(c, zc, p_low, p_high, paths)
+    solve_port(c, zc, p_low, p_high, &paths)
 }
 
 /// Brent–Dekker root finding on a sign-changing bracket, to machine
